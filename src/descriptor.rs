@@ -94,6 +94,10 @@ pub struct StreamStats {
     pub faces_visited: u64,
     /// Contour segments produced (over all sources and levels).
     pub segments: u64,
+    /// Thread-seconds spent on distances (prune test, GEMMs, epilogue) — Table 1's Dist.
+    pub dist_seconds: f64,
+    /// Thread-seconds spent on the contour kernel — Table 1's Cont.
+    pub contour_seconds: f64,
 }
 
 impl StreamStats {
@@ -105,7 +109,19 @@ impl StreamStats {
             1.0 - self.tile_pairs_computed as f64 / self.tile_pairs as f64
         }
     }
+    /// The shares (Dist, Cont) of the stream's time, from the thread-seconds of each part
+    /// (both 0.5 when nothing was timed).
+    pub fn stage_shares(&self) -> (f64, f64) {
+        let t = self.dist_seconds + self.contour_seconds;
+        if t > 0.0 {
+            (self.dist_seconds / t, self.contour_seconds / t)
+        } else {
+            (0.5, 0.5)
+        }
+    }
     fn add(&mut self, o: &StreamStats) {
+        self.dist_seconds += o.dist_seconds;
+        self.contour_seconds += o.contour_seconds;
         self.tile_pairs += o.tile_pairs;
         self.tile_pairs_computed += o.tile_pairs_computed;
         self.gemm_flop += o.gemm_flop;
@@ -534,6 +550,7 @@ fn process_block(
         tile_pairs: nt as u64,
         ..Default::default()
     };
+    let clock = std::time::Instant::now();
 
     // 1. which target tiles can hold a vertex inside the largest level
     let mut active: Vec<usize> = Vec::new();
@@ -620,6 +637,8 @@ fn process_block(
     }
 
     // 3. contours per source
+    st.dist_seconds = clock.elapsed().as_secs_f64();
+    let clock = std::time::Instant::now();
     let per = params.per_level() * params.levels;
     for r in 0..b {
         let c = &mut scr.contours;
@@ -658,6 +677,7 @@ fn process_block(
             &mut out_l[r * per..(r + 1) * per],
         );
     }
+    st.contour_seconds = clock.elapsed().as_secs_f64();
     st
 }
 

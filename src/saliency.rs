@@ -1,1 +1,551 @@
-//! Local and global saliency (Eq. 7–8) and the pipeline's `Params`.
+//! Local and global saliency (Eq. 7–8), the pipeline that produces them, and its [`Params`].
+//!
+//! [`saliency`] runs the paper end to end on one connected, clean mesh:
+//!
+//! | stage (Table 1) | what | where |
+//! |---|---|---|
+//! | Exp  | cotan L, mixed-Voronoi M, m eigenpairs of `Lφ = λMφ`, `V^m = ΦΦᵀMV` (Eq. 1), H on V and V^m | [`crate::operators`], [`crate::spectrum`] |
+//! | Dist | biharmonic embedding (Eq. 2), exact Dmax, the distance GEMMs of the stream | [`crate::biharmonic`], [`crate::descriptor`] |
+//! | Cont | iso-contours, perimeters, histograms (Eq. 3) of both levels | [`crate::shape_context`], [`crate::descriptor`] |
+//! | Loc  | scaling, rank estimate (Eq. 9), GoDec (Eq. 5) of the local subspace, Eq. 7 | [`crate::lowrank`] |
+//! | Glo  | the same on the global subspace, Eq. 8 | [`crate::lowrank`] |
+//!
+//! [`saliency_mesh`] handles a mesh with several connected components: each is processed on
+//! its own (own spectrum, own Dmax, own ranks); components too small for a spectrum get 0.
+
+use crate::biharmonic::Embedding;
+use crate::descriptor::{self, Features, Scaling, StreamOptions, StreamStats, TwoLevel};
+use crate::linalg::{MatRef, Par, par_for_threads};
+use crate::lowrank::godec::{GodecParams, godec};
+use crate::lowrank::rank::{RankParams, estimate_rank, numerical_rank};
+use crate::lowrank::saliency_from_sparse;
+use crate::mesh::TriMesh;
+use crate::mesh::topology::components;
+use crate::shape_context::ShapeContextParams;
+use crate::spectrum::{EigenSolver, SpectrumReport, lowfreq};
+use crate::{Error, Progress, Result, operators};
+use serde::Serialize;
+use std::str::FromStr;
+use std::time::Instant;
+
+/// A rank constraint r of Eq. 5: estimated (§5.1, Eq. 9) or given.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+pub enum RankChoice {
+    /// The automatic estimate of §5.1 (the paper's default), guarded below the numerical rank.
+    Auto,
+    /// A user rank.
+    Fixed(usize),
+}
+
+impl FromStr for RankChoice {
+    type Err = Error;
+    fn from_str(s: &str) -> Result<RankChoice> {
+        if s == "auto" {
+            return Ok(RankChoice::Auto);
+        }
+        match s.parse::<usize>() {
+            Ok(r) if r >= 1 => Ok(RankChoice::Fixed(r)),
+            _ => Err(Error::usage(format!(
+                "invalid rank '{s}' (expected 'auto' or an integer ≥ 1)"
+            ))),
+        }
+    }
+}
+
+impl std::fmt::Display for RankChoice {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            RankChoice::Auto => f.write_str("auto"),
+            RankChoice::Fixed(r) => write!(f, "{r}"),
+        }
+    }
+}
+
+/// Every tunable of the method, with the paper's value (or DESIGN.md's decision) as default.
+#[derive(Clone, Debug)]
+pub struct Params {
+    /// m: eigenpairs for V^m (Eq. 1) and the biharmonic distance (Eq. 2), counting the
+    /// constant mode (200; clamped to #V − 1 per component).
+    pub eigen: usize,
+    /// k = 10 contours at j·Dmax/40, 15 histogram bins (Eq. 3, §5.1).
+    pub shape_context: ShapeContextParams,
+    /// Contours in the local subspace (§3.3: the first five; the rest are global).
+    pub local_contours: usize,
+    /// r of the local GoDec (Eq. 5, Eq. 7).
+    pub rank_local: RankChoice,
+    /// r of the global GoDec (Eq. 5, Eq. 8).
+    pub rank_global: RankChoice,
+    /// c = card_factor · n per subspace (§5.1: 5n).
+    pub card_factor: usize,
+    /// Feature scaling before GoDec and the rank estimate (the paper says nothing; DESIGN.md
+    /// §1 and the README give the evidence for the default).
+    pub scaling: Scaling,
+    /// GoDec power-scheme steps, iteration cap and stopping bound (`GoDec.m` defaults 0, 100,
+    /// 1e-3 absolute).
+    pub godec_power: usize,
+    pub godec_iter_max: usize,
+    pub godec_error_bound: f64,
+    /// The rank estimate (K = 50, δ = 0.1, stop at 1e-3 of the initial max Q).
+    pub rank: RankParams,
+    /// Seed of every random choice (BRP test matrices, k-means): same input, same output.
+    pub seed: u64,
+    /// Worker threads (the stream gives each thread whole source blocks; dense stages get a
+    /// faer `Par` of this many threads).
+    pub threads: usize,
+    /// Skip the O(n²) stream's far tiles (exact; off only for checking).
+    pub prune: bool,
+    /// Keep the raw features f^h, f^l in the result (for `--features`).
+    pub keep_features: bool,
+}
+
+impl Default for Params {
+    fn default() -> Self {
+        Params {
+            eigen: 200,
+            shape_context: ShapeContextParams::default(),
+            local_contours: descriptor::N_LOCAL,
+            rank_local: RankChoice::Auto,
+            rank_global: RankChoice::Auto,
+            card_factor: 5,
+            scaling: Scaling::default(),
+            godec_power: 0,
+            godec_iter_max: 100,
+            godec_error_bound: 1e-3,
+            rank: RankParams::default(),
+            seed: 0,
+            threads: 1,
+            prune: true,
+            keep_features: false,
+        }
+    }
+}
+
+/// Smallest component the method runs on; smaller ones get saliency 0 and a warning.
+pub const MIN_COMPONENT_VERTICES: usize = 20;
+
+/// Seconds per stage, as the columns of the paper's Table 1 (plus the total).
+#[derive(Clone, Copy, Debug, Default, Serialize)]
+pub struct StageTimes {
+    pub exp: f64,
+    pub dist: f64,
+    pub cont: f64,
+    pub loc: f64,
+    pub glo: f64,
+    pub total: f64,
+}
+
+impl StageTimes {
+    fn add(&mut self, o: &StageTimes) {
+        self.exp += o.exp;
+        self.dist += o.dist;
+        self.cont += o.cont;
+        self.loc += o.loc;
+        self.glo += o.glo;
+        self.total += o.total;
+    }
+}
+
+/// How the rank of one subspace was chosen.
+#[derive(Clone, Debug, Serialize)]
+pub struct RankUsed {
+    /// The r given to GoDec.
+    pub rank: usize,
+    /// `true` when estimated (§5.1), `false` for a user rank.
+    pub auto: bool,
+    /// The paper's raw estimate (Eq. 9 suppression count), when estimated.
+    pub raw: Option<usize>,
+    /// #{σ_i > 1e-10·σ_1} of the (scaled) subspace matrix.
+    pub numerical_rank: usize,
+    /// Whether the guard lowered the estimate (or a user rank reached the numerical rank).
+    pub guarded: bool,
+}
+
+/// What GoDec did on one subspace.
+#[derive(Clone, Copy, Debug, Serialize)]
+pub struct GodecSummary {
+    pub iterations: usize,
+    /// ‖X − L − S‖_F / ‖X‖_F at the end.
+    pub relative_error: f64,
+    pub converged: bool,
+    /// Stored entries of S (≤ c).
+    pub sparse_entries: usize,
+}
+
+/// The saliency of one connected mesh and how it was computed.
+#[derive(Clone, Debug)]
+pub struct Saliency {
+    /// Eq. 7, #V.
+    pub local: Vec<f64>,
+    /// Eq. 8, #V.
+    pub global: Vec<f64>,
+    pub rank_local: RankUsed,
+    pub rank_global: RankUsed,
+    pub godec_local: GodecSummary,
+    pub godec_global: GodecSummary,
+    pub times: StageTimes,
+    /// The exact Dmax of the biharmonic distance.
+    pub dmax: f64,
+    /// Eigenpairs used (after clamping) and the solver's check.
+    pub spectrum: SpectrumReport,
+    /// Counters of the O(n²) stream (tiles skipped by the prune, …).
+    pub stream: StreamStats,
+    /// f^h, f^l (#V by 161 each), raw (before scaling), when `keep_features`.
+    pub features: Option<Features>,
+}
+
+/// Runs the method on one connected, clean mesh (see the module docs for the stages).
+///
+/// - `mesh`  #V by 3 positions, #F by 3 faces; one connected component, no degenerate faces
+///   (use [`crate::mesh::clean::clean`] and [`saliency_mesh`] for arbitrary input)
+/// - returns [`Saliency`] with `local`, `global` of length #V
+pub fn saliency(mesh: &TriMesh, params: &Params, progress: &Progress) -> Result<Saliency> {
+    let n = mesh.n_vertices();
+    if n < MIN_COMPONENT_VERTICES {
+        return Err(Error::invalid(format!(
+            "saliency needs at least {MIN_COMPONENT_VERTICES} vertices, the mesh has {n}"
+        )));
+    }
+    if params.eigen < 3 {
+        return Err(Error::usage("--eigen must be at least 3"));
+    }
+    let par = par_for_threads(params.threads);
+    let t_all = Instant::now();
+    let mut times = StageTimes::default();
+
+    // Exp: operators, spectrum, low-frequency model (Eq. 1), curvature on both levels.
+    let t = Instant::now();
+    let sp = progress.spinner("spectrum");
+    let l = operators::cotan_laplacian(mesh);
+    let mass = operators::mass_voronoi(mesh);
+    if let Some(i) = mass.iter().position(|&a| !(a > 0.0 && a.is_finite())) {
+        return Err(Error::invalid(format!(
+            "vertex {i} has no area (mass {}); the mesh has degenerate geometry",
+            mass[i]
+        )));
+    }
+    let k = params.eigen.min(n - 1);
+    let spec = EigenSolver::new(par).eigs(&l, &mass, k, progress)?;
+    let low = lowfreq(&spec, &mass, &mesh.vertices);
+    let h_high = operators::mean_curvature(mesh, &l, &mass);
+    let low_mesh = TriMesh::new(low, mesh.faces.clone());
+    let l_low = operators::cotan_laplacian(&low_mesh);
+    let mass_low = operators::mass_voronoi(&low_mesh);
+    let h_low = operators::mean_curvature(&low_mesh, &l_low, &mass_low);
+    sp.finish_and_clear();
+    times.exp = t.elapsed().as_secs_f64();
+
+    // Dist (embedding + Dmax) …
+    let t = Instant::now();
+    let emb = Embedding::new(&spec.values, spec.vectors.as_ref())?;
+    let dmax = emb.dmax(par);
+    let t_dmax = t.elapsed().as_secs_f64();
+
+    // … and Dist + Cont of the stream (Eq. 2–3).
+    let t = Instant::now();
+    let levels = TwoLevel {
+        mesh,
+        low: &low_mesh.vertices,
+        curvature_high: &h_high,
+        curvature_low: &h_low,
+    };
+    let opts = StreamOptions {
+        prune: params.prune,
+        threads: params.threads.max(1),
+        ..StreamOptions::default()
+    };
+    let feats = descriptor::features(
+        &levels,
+        &emb,
+        dmax,
+        &params.shape_context,
+        &opts,
+        progress,
+    )?;
+    let t_stream = t.elapsed().as_secs_f64();
+    let (dist_share, cont_share) = feats.stats.stage_shares();
+    times.dist = t_dmax + t_stream * dist_share;
+    times.cont = t_stream * cont_share;
+    drop(emb);
+
+    // The feature matrix (§3.3), its subspaces, scaling.
+    let x = descriptor::feature_matrix(&feats);
+    let rows_l = descriptor::local_rows(&params.shape_context, params.local_contours);
+    let rows_g = descriptor::global_rows(&params.shape_context, params.local_contours);
+    let card = params.card_factor * n;
+
+    let t = Instant::now();
+    let mut xl = x.subrows(rows_l.start, rows_l.len()).to_owned();
+    params.scaling.apply(xl.as_mut());
+    let (rank_local, godec_local, local) =
+        decompose(xl.as_ref(), params.rank_local, card, params, par, progress, "local")?;
+    drop(xl);
+    times.loc = t.elapsed().as_secs_f64();
+
+    let t = Instant::now();
+    let mut xg = x.subrows(rows_g.start, rows_g.len()).to_owned();
+    drop(x);
+    params.scaling.apply(xg.as_mut());
+    let (rank_global, godec_global, global) = decompose(
+        xg.as_ref(),
+        params.rank_global,
+        card,
+        params,
+        par,
+        progress,
+        "global",
+    )?;
+    drop(xg);
+    times.glo = t.elapsed().as_secs_f64();
+    times.total = t_all.elapsed().as_secs_f64();
+
+    let stream = feats.stats.clone();
+    Ok(Saliency {
+        local,
+        global,
+        rank_local,
+        rank_global,
+        godec_local,
+        godec_global,
+        times,
+        dmax,
+        spectrum: spec.report,
+        stream,
+        features: params.keep_features.then_some(feats),
+    })
+}
+
+/// Rank choice, GoDec (Eq. 5) and Eq. 7/8 on one (scaled) subspace matrix `x` (d by 2n).
+fn decompose(
+    x: MatRef<'_, f64>,
+    choice: RankChoice,
+    card: usize,
+    params: &Params,
+    par: Par,
+    progress: &Progress,
+    name: &str,
+) -> Result<(RankUsed, GodecSummary, Vec<f64>)> {
+    let sp = progress.spinner(name);
+    let max_rank = x.nrows().min(x.ncols());
+    let used = match choice {
+        RankChoice::Auto => {
+            sp.set_message("rank estimate");
+            let rp = RankParams {
+                seed: params.seed,
+                ..params.rank.clone()
+            };
+            let rep = estimate_rank(x, &rp, par)?;
+            RankUsed {
+                rank: rep.rank,
+                auto: true,
+                raw: Some(rep.raw),
+                numerical_rank: rep.numerical_rank,
+                guarded: rep.guarded,
+            }
+        }
+        RankChoice::Fixed(r) => {
+            if r > max_rank {
+                return Err(Error::usage(format!(
+                    "--rank-{name} {r} exceeds the {name} subspace's size {}x{}",
+                    x.nrows(),
+                    x.ncols()
+                )));
+            }
+            let (nr, _) = numerical_rank(x, params.rank.rank_rtol, par)?;
+            if r >= nr {
+                progress.warn(format!(
+                    "--rank-{name} {r} is at or above the {name} subspace's numerical rank {nr}: \
+                     the sparse part is rounding noise"
+                ));
+            }
+            RankUsed {
+                rank: r,
+                auto: false,
+                raw: None,
+                numerical_rank: nr,
+                guarded: r >= nr,
+            }
+        }
+    };
+    sp.set_message(format!("GoDec r = {}", used.rank));
+    let gp = GodecParams {
+        power: params.godec_power,
+        iter_max: params.godec_iter_max,
+        error_bound: params.godec_error_bound,
+        seed: params.seed,
+        ..GodecParams::new(used.rank, card.min(x.nrows() * x.ncols()))
+    };
+    let res = godec(x, &gp, par)?;
+    let s = saliency_from_sparse(&res.sparse)?;
+    sp.finish_and_clear();
+    let summary = GodecSummary {
+        iterations: res.iterations,
+        relative_error: res.relative_error(),
+        converged: res.converged,
+        sparse_entries: res.sparse.nnz(),
+    };
+    Ok((used, summary, s))
+}
+
+/// The saliency of a mesh with any number of connected components.
+#[derive(Clone, Debug)]
+pub struct MeshSaliency {
+    /// Eq. 7 per vertex of the mesh (#V; 0 on skipped components).
+    pub local: Vec<f64>,
+    /// Eq. 8 per vertex of the mesh (#V; 0 on skipped components).
+    pub global: Vec<f64>,
+    /// One entry per component, largest first.
+    pub components: Vec<ComponentSaliency>,
+    /// Stage times summed over components.
+    pub times: StageTimes,
+}
+
+/// One component of a [`MeshSaliency`].
+#[derive(Clone, Debug)]
+pub struct ComponentSaliency {
+    /// Its vertices in the mesh.
+    pub vertices: Vec<usize>,
+    /// Its number of faces.
+    pub faces: usize,
+    /// `None` when the component was too small and got 0.
+    pub result: Option<Saliency>,
+}
+
+impl MeshSaliency {
+    /// f^h then f^l of every vertex (#V by 322, row-major), zeros on skipped components, when
+    /// the features were kept.
+    pub fn features_row_major(&self, n: usize) -> Option<Vec<f64>> {
+        let mut width = None;
+        for c in &self.components {
+            if let Some(r) = &c.result {
+                let f = r.features.as_ref()?;
+                width = Some(f.high.ncols() + f.low.ncols());
+            }
+        }
+        let w = width?;
+        let mut out = vec![0.0; n * w];
+        for c in &self.components {
+            let Some(f) = c.result.as_ref().and_then(|r| r.features.as_ref()) else {
+                continue;
+            };
+            let dh = f.high.ncols();
+            for (row, &v) in c.vertices.iter().enumerate() {
+                let o = &mut out[v * w..(v + 1) * w];
+                for j in 0..dh {
+                    o[j] = f.high[(row, j)];
+                }
+                for j in 0..f.low.ncols() {
+                    o[dh + j] = f.low[(row, j)];
+                }
+            }
+        }
+        Some(out)
+    }
+}
+
+/// Runs [`saliency`] on every connected component of a clean mesh.
+///
+/// - `mesh`  a clean mesh (no degenerate or duplicate faces, no unreferenced vertices)
+/// - returns [`MeshSaliency`] with `local`, `global` of length #V; components with fewer than
+///   [`MIN_COMPONENT_VERTICES`] vertices get 0 and a warning through `progress`
+pub fn saliency_mesh(mesh: &TriMesh, params: &Params, progress: &Progress) -> Result<MeshSaliency> {
+    let n = mesh.n_vertices();
+    if n == 0 || mesh.n_faces() == 0 {
+        return Err(Error::invalid("the mesh has no faces"));
+    }
+    let mut comps = components(mesh);
+    comps.sort_by(|a, b| b.vertices.len().cmp(&a.vertices.len()));
+    let mut local = vec![0.0; n];
+    let mut global = vec![0.0; n];
+    let mut times = StageTimes::default();
+    let mut out = Vec::with_capacity(comps.len());
+    let ncomp = comps.len();
+    let mut skipped = 0usize;
+    for (ci, c) in comps.into_iter().enumerate() {
+        let nv = c.vertices.len();
+        if nv < MIN_COMPONENT_VERTICES {
+            skipped += 1;
+            out.push(ComponentSaliency {
+                vertices: c.vertices,
+                faces: c.faces.len(),
+                result: None,
+            });
+            continue;
+        }
+        if ncomp > 1 {
+            progress.info(format!(
+                "component {}/{ncomp}: {nv} vertices, {} faces",
+                ci + 1,
+                c.faces.len()
+            ));
+        }
+        let r = saliency(&c.mesh, params, progress)?;
+        for (row, &v) in c.vertices.iter().enumerate() {
+            local[v] = r.local[row];
+            global[v] = r.global[row];
+        }
+        times.add(&r.times);
+        out.push(ComponentSaliency {
+            vertices: c.vertices,
+            faces: c.faces.len(),
+            result: Some(r),
+        });
+    }
+    if skipped > 0 {
+        progress.warn(format!(
+            "{skipped} component(s) with fewer than {MIN_COMPONENT_VERTICES} vertices got saliency 0"
+        ));
+    }
+    if out.iter().all(|c| c.result.is_none()) {
+        return Err(Error::invalid(format!(
+            "no connected component has {MIN_COMPONENT_VERTICES} or more vertices"
+        )));
+    }
+    Ok(MeshSaliency {
+        local,
+        global,
+        components: out,
+        times,
+    })
+}
+
+/// Pearson correlation of two equally long samples (0 when either is constant).
+pub fn pearson(a: &[f64], b: &[f64]) -> f64 {
+    let n = a.len().min(b.len());
+    if n == 0 {
+        return 0.0;
+    }
+    let ma = a[..n].iter().sum::<f64>() / n as f64;
+    let mb = b[..n].iter().sum::<f64>() / n as f64;
+    let (mut sab, mut saa, mut sbb) = (0.0, 0.0, 0.0);
+    for i in 0..n {
+        let (x, y) = (a[i] - ma, b[i] - mb);
+        sab += x * y;
+        saa += x * x;
+        sbb += y * y;
+    }
+    if saa > 0.0 && sbb > 0.0 {
+        sab / (saa * sbb).sqrt()
+    } else {
+        0.0
+    }
+}
+
+/// Share of the top-`frac` vertices of `a` that are also among the top-`frac` of `b`.
+pub fn top_overlap(a: &[f64], b: &[f64], frac: f64) -> f64 {
+    let n = a.len().min(b.len());
+    let k = ((n as f64 * frac).round() as usize).clamp(1, n.max(1));
+    if n == 0 {
+        return 0.0;
+    }
+    let top = |x: &[f64]| {
+        let mut idx: Vec<usize> = (0..n).collect();
+        idx.sort_by(|&i, &j| x[j].total_cmp(&x[i]).then(i.cmp(&j)));
+        let mut mark = vec![false; n];
+        for &i in &idx[..k] {
+            mark[i] = true;
+        }
+        mark
+    };
+    let (ta, tb) = (top(a), top(b));
+    (0..n).filter(|&i| ta[i] && tb[i]).count() as f64 / k as f64
+}

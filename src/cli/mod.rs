@@ -3,6 +3,7 @@
 mod eval_seg;
 mod info;
 mod render;
+mod saliency;
 mod saliency_input;
 mod segment;
 
@@ -39,6 +40,8 @@ enum Command {
     Segment(segment::Args),
     /// Princeton Segmentation Benchmark metrics of plain and saliency-guided k-means.
     EvalSeg(eval_seg::Args),
+    /// Local and global saliency (the paper's method): saliency.csv, .npy, .ply, timings.json.
+    Saliency(saliency::Args),
     /// A PNG of a mesh, plain or colored by a per-vertex scalar, from one or several views.
     Render(render::Args),
 }
@@ -84,5 +87,6 @@ fn dispatch(command: Command, ctx: &Ctx) -> Result<(), Error> {
         Command::Segment(a) => segment::run(&a, ctx),
         Command::EvalSeg(a) => eval_seg::run(&a, ctx),
         Command::Render(a) => render::run(&a, ctx),
+        Command::Saliency(a) => saliency::run(&a, ctx),
     }
 }

@@ -117,34 +117,25 @@ pub fn bumpy_sphere(level: u32, bumps: &[Bump]) -> TriMesh {
 pub fn demo_bumps() -> Vec<Bump> {
     let leg = |x: f64, z: f64| Bump {
         center: [x, -1.0, z],
-        width: 0.22,
-        height: 0.55,
+        width: 0.14,
+        height: 0.6,
+    };
+    let bump = |center: [f64; 3], width: f64, height: f64| Bump {
+        center,
+        width,
+        height,
     };
     vec![
-        leg(0.6, 0.6),
-        leg(-0.6, 0.6),
-        leg(0.6, -0.6),
-        leg(-0.6, -0.6),
-        Bump {
-            center: [0.0, 0.35, -1.0],
-            width: 0.12,
-            height: 0.9,
-        },
-        Bump {
-            center: [0.0, 0.6, 1.0],
-            width: 0.10,
-            height: 0.12,
-        },
-        Bump {
-            center: [0.8, 0.7, 0.2],
-            width: 0.07,
-            height: 0.08,
-        },
-        Bump {
-            center: [-0.8, 0.7, 0.2],
-            width: 0.05,
-            height: 0.05,
-        },
+        leg(0.8, 0.8),
+        leg(-0.8, 0.8),
+        leg(0.8, -0.8),
+        leg(-0.8, -0.8),
+        // the odd limb: longer and thinner than the legs, pointing backwards
+        bump([0.0, 0.3, -1.0], 0.09, 1.0),
+        // small bumps of decreasing size on the body
+        bump([0.0, 0.6, 1.0], 0.12, 0.15),
+        bump([0.85, 0.6, 0.25], 0.09, 0.10),
+        bump([-0.85, 0.6, 0.25], 0.06, 0.07),
     ]
 }
 
