@@ -21,7 +21,10 @@ fn run(args: &[&str]) -> (i32, String) {
         .args(args)
         .output()
         .unwrap();
-    (out.status.code().unwrap_or(-1), String::from_utf8_lossy(&out.stderr).into_owned())
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
 }
 
 fn eigenvalues(dir: &Path) -> Vec<f64> {
@@ -58,9 +61,19 @@ fn outputs_are_per_input_vertex() {
     let mesh_path = d.join("dup.off");
     std::fs::write(&mesh_path, off(&v, &f)).unwrap();
     let out = d.join("out");
-    let (code, err) = run(&["spectrum", mesh_path.to_str().unwrap(), "-k", "30", "-o", out.to_str().unwrap()]);
+    let (code, err) = run(&[
+        "spectrum",
+        mesh_path.to_str().unwrap(),
+        "-k",
+        "30",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
     assert_eq!(code, 0, "{err}");
-    assert!(err.contains("unreferenced"), "warns about the unreferenced vertex: {err}");
+    assert!(
+        err.contains("unreferenced"),
+        "warns about the unreferenced vertex: {err}"
+    );
     let ev = eigenvalues(&out);
     assert_eq!(ev.len(), 30);
     assert!(ev.windows(2).all(|w| w[0] <= w[1]));
@@ -72,7 +85,10 @@ fn outputs_are_per_input_vertex() {
     for &i in &s.faces[0] {
         assert_eq!(row(i), row(i + n));
     }
-    assert!(row(2 * n).iter().all(|&x| x == 0.0), "unreferenced vertex row is 0");
+    assert!(
+        row(2 * n).iter().all(|&x| x == 0.0),
+        "unreferenced vertex row is 0"
+    );
     // the constant mode: 1/√area on every used vertex
     let c = 1.0 / s.area().sqrt();
     assert!((0..n).all(|i| (row(i)[0] - c).abs() < 1e-8 * c));
@@ -81,8 +97,14 @@ fn outputs_are_per_input_vertex() {
     assert_eq!(low.n_vertices(), 2 * n + 1);
     assert_eq!(low.faces, f);
     assert_eq!(low.vertices[2 * n], [9.0, 9.0, 9.0]);
-    let r: f64 = (0..n).map(|i| meshsal::mesh::norm(low.vertices[i])).sum::<f64>() / n as f64;
-    assert!((r - 1.0).abs() < 0.01, "V^m of a sphere is a sphere (mean radius {r})");
+    let r: f64 = (0..n)
+        .map(|i| meshsal::mesh::norm(low.vertices[i]))
+        .sum::<f64>()
+        / n as f64;
+    assert!(
+        (r - 1.0).abs() < 0.01,
+        "V^m of a sphere is a sphere (mean radius {r})"
+    );
     let t: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("timings.json")).unwrap()).unwrap();
     assert_eq!(t["n"], n);
@@ -104,7 +126,14 @@ fn several_components_and_tiny_meshes() {
     let mesh_path = d.join("two.off");
     std::fs::write(&mesh_path, off(&v, &f)).unwrap();
     let out = d.join("out");
-    let (code, err) = run(&["spectrum", mesh_path.to_str().unwrap(), "-k", "20", "-o", out.to_str().unwrap()]);
+    let (code, err) = run(&[
+        "spectrum",
+        mesh_path.to_str().unwrap(),
+        "-k",
+        "20",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
     assert_eq!(code, 0, "{err}");
     assert!(err.contains("2 connected components"), "{err}");
     assert!(err.contains("clamped from 20 to 11"), "{err}");
@@ -129,7 +158,14 @@ fn exit_codes() {
     assert_eq!(code, 3);
     let p = d.join("s.off");
     std::fs::write(&p, off(&icosphere(1).vertices, &icosphere(1).faces)).unwrap();
-    let (code, _) = run(&["spectrum", p.to_str().unwrap(), "-k", "0", "-o", d.join("o").to_str().unwrap()]);
+    let (code, _) = run(&[
+        "spectrum",
+        p.to_str().unwrap(),
+        "-k",
+        "0",
+        "-o",
+        d.join("o").to_str().unwrap(),
+    ]);
     assert_eq!(code, 2);
     let (code, _) = run(&["spectrum", p.to_str().unwrap(), "-k", "x"]);
     assert_eq!(code, 2);
@@ -142,7 +178,12 @@ fn shared_bumpy_sphere() {
     }
     let d = tmp_dir("bumpy");
     let mesh = shared_mesh("bumpy.off").unwrap();
-    let (code, err) = run(&["spectrum", mesh.to_str().unwrap(), "-o", d.to_str().unwrap()]);
+    let (code, err) = run(&[
+        "spectrum",
+        mesh.to_str().unwrap(),
+        "-o",
+        d.to_str().unwrap(),
+    ]);
     assert_eq!(code, 0, "{err}");
     let ev = eigenvalues(&d);
     assert_eq!(ev.len(), 200);

@@ -9,7 +9,14 @@ use meshsal::spectrum::{EigenSolver, EigsOptions, eigs, eigs_per_component};
 use meshsal::{ErrorKind, Progress, TriMesh};
 
 fn spectrum(m: &TriMesh, k: usize) -> meshsal::spectrum::Spectrum {
-    eigs(&cotan_laplacian(m), &mass_voronoi(m), k, Par::Seq, &Progress::hidden()).unwrap()
+    eigs(
+        &cotan_laplacian(m),
+        &mass_voronoi(m),
+        k,
+        Par::Seq,
+        &Progress::hidden(),
+    )
+    .unwrap()
 }
 
 fn max_rel_diff(a: &[f64], b: &[f64]) -> f64 {
@@ -97,29 +104,54 @@ fn permutation_scaling_determinism_and_variants() {
     assert!(max_rel_diff(&sp.values, &s.values) < 1e-10);
     for c in [1, 2, 10, k - 1] {
         let dot: f64 = (0..n)
-            .map(|new| sp.vectors[(new, c)] * s.vectors[(perm[new], c)] * mass_voronoi(&m)[perm[new]])
+            .map(|new| {
+                sp.vectors[(new, c)] * s.vectors[(perm[new], c)] * mass_voronoi(&m)[perm[new]]
+            })
             .sum();
-        assert!((dot.abs() - 1.0).abs() < 1e-6, "eigenvector {c} permuted: |φ·Mφ'| = {dot}");
+        assert!(
+            (dot.abs() - 1.0).abs() < 1e-6,
+            "eigenvector {c} permuted: |φ·Mφ'| = {dot}"
+        );
     }
     // scaled mesh: λ / s²
-    let sc = TriMesh::new(m.vertices.iter().map(|p| p.map(|x| 3.0 * x)).collect(), m.faces.clone());
+    let sc = TriMesh::new(
+        m.vertices.iter().map(|p| p.map(|x| 3.0 * x)).collect(),
+        m.faces.clone(),
+    );
     let ss = spectrum(&sc, k);
     let want: Vec<f64> = s.values.iter().map(|x| x / 9.0).collect();
     assert!(max_rel_diff(&ss.values, &want) < 1e-10);
     // unlagged reorthogonalization and block size 8 agree
     let (l, mass) = (cotan_laplacian(&m), mass_voronoi(&m));
     for opts in [
-        EigsOptions { lagged: false, ..Default::default() },
-        EigsOptions { block: 8, ..Default::default() },
-        EigsOptions { block: 3, ..Default::default() },
+        EigsOptions {
+            lagged: false,
+            ..Default::default()
+        },
+        EigsOptions {
+            block: 8,
+            ..Default::default()
+        },
+        EigsOptions {
+            block: 3,
+            ..Default::default()
+        },
     ] {
-        let sv = EigenSolver::with_options(opts, Par::Seq).eigs(&l, &mass, k, &Progress::hidden()).unwrap();
+        let sv = EigenSolver::with_options(opts, Par::Seq)
+            .eigs(&l, &mass, k, &Progress::hidden())
+            .unwrap();
         assert!(max_rel_diff(&sv.values, &s.values) < 1e-10, "{opts:?}");
     }
     // the dense path agrees with the Krylov path
-    let sd = EigenSolver::with_options(EigsOptions { dense_factor: 1000, ..Default::default() }, Par::Seq)
-        .eigs(&l, &mass, k, &Progress::hidden())
-        .unwrap();
+    let sd = EigenSolver::with_options(
+        EigsOptions {
+            dense_factor: 1000,
+            ..Default::default()
+        },
+        Par::Seq,
+    )
+    .eigs(&l, &mass, k, &Progress::hidden())
+    .unwrap();
     assert_eq!(sd.report.method, "dense");
     assert!(max_rel_diff(&sd.values, &s.values) < 1e-9);
 }
@@ -130,12 +162,24 @@ fn bad_input_is_an_error_not_a_panic() {
     let l = cotan_laplacian(&m);
     let mut mass = mass_voronoi(&m);
     let p = Progress::hidden();
-    assert_eq!(eigs(&l, &mass, 0, Par::Seq, &p).unwrap_err().kind, ErrorKind::Usage);
-    assert_eq!(eigs(&l, &mass[1..], 10, Par::Seq, &p).unwrap_err().kind, ErrorKind::Input);
+    assert_eq!(
+        eigs(&l, &mass, 0, Par::Seq, &p).unwrap_err().kind,
+        ErrorKind::Usage
+    );
+    assert_eq!(
+        eigs(&l, &mass[1..], 10, Par::Seq, &p).unwrap_err().kind,
+        ErrorKind::Input
+    );
     mass[5] = 0.0;
-    assert_eq!(eigs(&l, &mass, 10, Par::Seq, &p).unwrap_err().kind, ErrorKind::Input);
+    assert_eq!(
+        eigs(&l, &mass, 10, Par::Seq, &p).unwrap_err().kind,
+        ErrorKind::Input
+    );
     mass[5] = f64::NAN;
-    assert_eq!(eigs(&l, &mass, 10, Par::Seq, &p).unwrap_err().kind, ErrorKind::Input);
+    assert_eq!(
+        eigs(&l, &mass, 10, Par::Seq, &p).unwrap_err().kind,
+        ErrorKind::Input
+    );
     let one = TriMesh::new(vec![[0.0; 3]], vec![]);
     let e = eigs(&cotan_laplacian(&one), &[1.0], 3, Par::Seq, &p).unwrap_err();
     assert_eq!(e.kind, ErrorKind::Input);

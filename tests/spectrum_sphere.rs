@@ -13,7 +13,10 @@ fn icosphere_eigenvalues_match_spherical_harmonics() {
     let mass = mass_voronoi(&m);
     let k = 64;
     let s = eigs(&l, &mass, k, Par::Seq, &Progress::hidden()).unwrap();
-    eprintln!("{:.3} s, {} solves, residual {:.1e}", s.report.seconds.total, s.report.n_matvec, s.report.max_rel_residual);
+    eprintln!(
+        "{:.3} s, {} solves, residual {:.1e}",
+        s.report.seconds.total, s.report.n_matvec, s.report.max_rel_residual
+    );
     assert!(s.values[0].abs() <= 1e-10 * s.values[k - 1]);
     // l = 1..6 (3 + 5 + ... + 13 = 48 values) and the first of l = 7
     let mut want = Vec::new();

@@ -25,7 +25,7 @@
 //! The unlagged step (`Krylov::step`: local step, one blocked CGS pass, a second one only when
 //! a column norm dropped by more than 1/√2) starts every cycle and is available as an option.
 //!
-//! When the basis is full — and at 1/2 and 3/4 of a cycle that is likely the last — a
+//! When the basis is full — and at 1/2 and 3/4 of a cycle that may be the last — a
 //! Rayleigh–Ritz on `T_m` gives Ritz pairs; a pair has converged when its cheap residual
 //! estimate `‖B Eᵀ s_i‖ ≤ tol·θ_i` and, if asked, its exact residual (computed from the
 //! residual block with b products by `A⁻¹`) is small. Otherwise the iteration restarts,
@@ -50,6 +50,10 @@ pub trait BlockOperator {
     fn apply_inverse(&self, _x: MatRef<'_, f64>) -> Option<Mat<f64>> {
         None
     }
+    /// Projects a block onto the space the iteration works in (e.g. the complement of known,
+    /// deflated eigenvectors); applied to the start block and to replacement vectors, and
+    /// expected to be part of [`BlockOperator::apply`]. Default: nothing.
+    fn project(&self, _x: MatMut<'_, f64>) {}
 }
 
 /// Parameters of the block Krylov–Schur iteration.
@@ -196,7 +200,8 @@ fn cgs_pass(basis: MatRef<'_, f64>, mut w: MatMut<'_, f64>, par: Par) -> Mat<f64
 }
 
 /// Fills `x` (one column) with a random unit vector orthogonal to `basis`.
-fn random_orthogonal(
+fn random_orthogonal<Op: BlockOperator>(
+    op: &Op,
     rng: &mut ChaCha8Rng,
     basis: MatRef<'_, f64>,
     mut x: MatMut<'_, f64>,
@@ -207,6 +212,7 @@ fn random_orthogonal(
         for i in 0..n {
             x[(i, 0)] = rng.random::<f64>() - 0.5;
         }
+        op.project(x.rb_mut());
         let n0 = x.rb().col(0).norm_l2();
         for _ in 0..2 {
             let _ = cgs_pass(basis, x.rb_mut(), par);
@@ -263,10 +269,11 @@ impl<'a, Op: BlockOperator> Krylov<'a, Op> {
                 for i in 0..self.n {
                     x[(i, 0)] *= s;
                 }
+                self.op.project(x.rb_mut());
                 r[(c, c)] = nx;
             } else {
                 self.stats.n_replaced += 1;
-                if !random_orthogonal(&mut self.rng, left.rb(), x.rb_mut(), par) {
+                if !random_orthogonal(self.op, &mut self.rng, left.rb(), x.rb_mut(), par) {
                     return Err(Error::numerical(
                         "spectrum: Krylov basis exhausted (cannot extend the basis)",
                     ));
@@ -650,6 +657,9 @@ impl<'a, Op: BlockOperator> Krylov<'a, Op> {
             1.0,
             Par::Seq,
         );
+        // R⁻¹ amplifies the rounding-level components along deflated directions (which no
+        // later Gram–Schmidt pass sees): remove them
+        self.op.project(w);
         Some(r)
     }
 
@@ -841,6 +851,7 @@ pub fn largest_eigenpairs<Op: BlockOperator>(
             k.v[(i, c)] = k.rng.random::<f64>() - 0.5;
         }
     }
+    op.project(k.v.as_mut().subcols_mut(0, b));
     let start_norms = col_norms(k.v.as_ref().subcols(0, b));
     let _ = k.orthonormalize_block(0, &start_norms)?;
 
@@ -857,12 +868,12 @@ pub fn largest_eigenpairs<Op: BlockOperator>(
             }
             lo = cur;
             cur += b;
-            // Intermediate convergence checks in a cycle that is likely the last one (most
+            // Intermediate convergence checks in a cycle that may be the last one (half the
             // pairs converged at the previous check): at 1/2 and 3/4 of the cycle.
             let span = m - cycle_start;
             let done = cur - cycle_start;
             if cur < m
-                && last_conv * 10 >= want * 9
+                && last_conv * 2 >= want
                 && (done == (span / 2) / b * b || done == (3 * span / 4) / b * b)
             {
                 k.flush_pending(cur)?;

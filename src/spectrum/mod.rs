@@ -5,10 +5,14 @@
 //! parallelism). The method is DESIGN.md §3's: shift-invert block Krylov–Schur
 //! ([`lanczos`]) on faer's supernodal Cholesky of the symmetric form
 //! `M^{-1/2} L M^{-1/2} − σI`, σ = −1e-6·tr(L)/tr(M); the Ritz vectors `u` are Euclidean
-//! orthonormal, so `φ = M^{-1/2} u` is M-orthonormal. The iteration tracks k + 8 pairs
-//! (guards), all of which must converge: cheap Ritz estimate ≤ 1e-12·θ and exact relative
-//! residual of the scaled problem ≤ 2.5e-10 (40× inside the acceptance below). Small
-//! problems (n ≤ 3·(k + guard)) use a dense symmetric eigensolver instead.
+//! orthonormal, so `φ = M^{-1/2} u` is M-orthonormal. The null space (one vector
+//! `M^{1/2} 1_c` per connected component c) is known in closed form and deflated: left in,
+//! its eigenvalue 1/|σ| of the shift-inverted operator (≈ 10⁵–10⁶ times the others) amplifies
+//! every rounding error and put a floor of ~1e-9 under the residuals; deflated, they come out
+//! at ~1e-11. The iteration tracks k + 8 pairs (guards), all of which must converge: cheap Ritz
+//! estimate ≤ 1e-10·θ and exact relative residual of the scaled problem ≤ 2.5e-10 (40×
+//! inside the acceptance below). Small problems (n ≤ 3·(k + guard)) use a dense symmetric
+//! eigensolver instead.
 //!
 //! **Every returned pair is checked** ([`SpectrumReport`]); a failed check is an
 //! `Error::numerical`, never a silent result:
@@ -40,7 +44,7 @@ pub use lowfreq::{lowfreq, lowfreq_components, spectral_coefficients};
 
 use crate::TriMesh;
 use crate::linalg::sparse::{self, Cholesky, SparseMatrix};
-use crate::linalg::{Accum, Mat, MatMut, Par, Side, matmul_accum as matmul};
+use crate::linalg::{Accum, Mat, MatMut, Par, Reborrow, ReborrowMut, Side, matmul_accum as matmul};
 use crate::mesh::topology::components;
 use crate::operators::{cotan_laplacian, mass_voronoi};
 use crate::{Error, Progress, Result};
@@ -124,6 +128,8 @@ pub struct SpectrumReport {
     pub n_qr_fallback: usize,
     /// Nonzeros of the Cholesky factor.
     pub factor_nnz: usize,
+    /// Null vectors (one per connected component) deflated from the iteration.
+    pub n_deflated: usize,
     pub seconds: SpectrumTimings,
 }
 
@@ -142,7 +148,8 @@ pub struct EigsOptions {
     pub basis_factor: f64,
     /// Kept at restart ≈ `keep_factor · (k + guard)`.
     pub keep_factor: f64,
-    /// Convergence on the cheap Ritz estimate: `‖r‖ ≤ tol·θ`.
+    /// Convergence on the cheap Ritz estimate: `‖r‖ ≤ tol·θ` (a safety net; the exact
+    /// residual below is the real test).
     pub tol: f64,
     /// And on the exact relative residual of the scaled problem, `‖(Ls − λ)u‖ ≤
     /// converge_residual·(λ − σ)` ([`lanczos::KrylovSchurParams::residual_tol`]); `None` =
@@ -175,7 +182,7 @@ impl Default for EigsOptions {
             converge_guards: 8,
             basis_factor: 2.0,
             keep_factor: 1.25,
-            tol: 1e-12,
+            tol: 1e-10,
             converge_residual: Some(2.5e-10),
             residual_tol: 1e-8,
             orth_tol: 1e-10,
@@ -259,14 +266,40 @@ struct ShiftInvert<'a> {
     chol: &'a Cholesky,
     /// `M^{-1/2} L M^{-1/2} − σI`, the matrix the factor is of.
     a: &'a SparseMatrix,
+    /// Known null vectors of `M^{-1/2} L M^{-1/2}` (orthonormal columns), deflated.
+    null: &'a Mat<f64>,
 }
 
 impl BlockOperator for ShiftInvert<'_> {
     fn n(&self) -> usize {
         self.chol.n()
     }
-    fn apply(&self, x: MatMut<'_, f64>) {
-        self.chol.solve_in_place(x);
+    fn apply(&self, mut x: MatMut<'_, f64>) {
+        self.chol.solve_in_place(x.rb_mut());
+        self.project(x);
+    }
+    fn project(&self, mut x: MatMut<'_, f64>) {
+        // twice: the null directions are the operator's largest (1/|σ|), so what is left of
+        // them after one pass is still amplified by every later solve
+        for _ in 0..2 {
+            let mut h = Mat::<f64>::zeros(self.null.ncols(), x.ncols());
+            matmul(
+                h.as_mut(),
+                Accum::Replace,
+                self.null.transpose(),
+                x.rb(),
+                1.0,
+                Par::Seq,
+            );
+            matmul(
+                x.rb_mut(),
+                Accum::Add,
+                self.null.as_ref(),
+                h.as_ref(),
+                -1.0,
+                Par::Seq,
+            );
+        }
     }
     fn apply_inverse(&self, x: crate::linalg::MatRef<'_, f64>) -> Option<Mat<f64>> {
         Some(sparse::mul_mat(self.a, x, Par::Seq))
@@ -418,31 +451,51 @@ impl EigenSolver {
                 lagged: o.lagged,
                 par: self.par,
             };
-            let op = ShiftInvert { chol: &chol, a: &a };
-            let want = (k + o.converge_guards).min(nev);
-            let res = lanczos::largest_eigenpairs(&op, want, params, |c| {
-                spinner.set_position(c.min(k) as u64)
-            })?;
-            let st = &res.stats;
-            rep.restarts = st.restarts;
-            rep.n_matvec = st.n_matvec;
-            rep.n_second_pass = st.n_second_pass;
-            rep.n_qr_fallback = st.n_fallback;
-            rep.seconds.solve = st.seconds_apply;
-            rep.seconds.orthogonalize = st.seconds_orth;
-            rep.seconds.rayleigh_ritz = st.seconds_rayleigh_ritz;
-            rep.seconds.restart = st.seconds_restart;
-            rep.seconds.extract = st.seconds_extract;
-            // θ descending ⇔ λ ascending; the first guard's Ritz value estimates λ_{k+1}
-            // (from above: Ritz values of the inverse approach from below)
-            let next = res.theta_next.first().map(|&t| sigma + 1.0 / t);
-            let next = if want > k {
-                res.theta.get(k).map(|&t| sigma + 1.0 / t)
+            // The null space is known in closed form: per connected component c of the graph
+            // of L, `M^{1/2} 1_c / ‖M^{1/2} 1_c‖`. Deflating it keeps the huge 1/|σ| out of the
+            // iteration, whose rounding errors it would otherwise amplify (a floor of ~1e-9
+            // on the residuals).
+            let null = null_vectors(l, mass);
+            let d = null.ncols();
+            rep.n_deflated = d;
+            if d >= k {
+                let u = null.as_ref().subcols(0, k).to_owned();
+                (u, None, Some((chol, a)))
             } else {
-                next
-            };
-            let u = res.vectors.as_ref().subcols(0, k).to_owned();
-            (u, next, Some((chol, a)))
+                let op = ShiftInvert {
+                    chol: &chol,
+                    a: &a,
+                    null: &null,
+                };
+                let want = (k - d + o.converge_guards).min(nev);
+                let res = lanczos::largest_eigenpairs(&op, want, params, |c| {
+                    spinner.set_position(c.min(k) as u64)
+                })?;
+                let st = &res.stats;
+                rep.restarts = st.restarts;
+                rep.n_matvec = st.n_matvec;
+                rep.n_second_pass = st.n_second_pass;
+                rep.n_qr_fallback = st.n_fallback;
+                rep.seconds.solve = st.seconds_apply;
+                rep.seconds.orthogonalize = st.seconds_orth;
+                rep.seconds.rayleigh_ritz = st.seconds_rayleigh_ritz;
+                rep.seconds.restart = st.seconds_restart;
+                rep.seconds.extract = st.seconds_extract;
+                // θ descending ⇔ λ ascending; the first guard's Ritz value estimates λ_{k+1}
+                // (from above: Ritz values of the inverse approach from below)
+                let next = res.theta_next.first().map(|&t| sigma + 1.0 / t);
+                let next = if want > k - d {
+                    res.theta.get(k - d).map(|&t| sigma + 1.0 / t)
+                } else {
+                    next
+                };
+                let mut u = Mat::<f64>::zeros(n, k);
+                u.as_mut().subcols_mut(0, d).copy_from(null.as_ref());
+                u.as_mut()
+                    .subcols_mut(d, k - d)
+                    .copy_from(res.vectors.as_ref().subcols(0, k - d));
+                (u, next, Some((chol, a)))
+            }
         };
         spinner.finish_and_clear();
 
@@ -506,6 +559,52 @@ fn inertia_check(
              spurious eigenpair)"
         ))),
     }
+}
+
+/// Orthonormal null vectors of `M^{-1/2} L M^{-1/2}` for a Laplacian with zero row sums: one
+/// per connected component of the graph of L's nonzero off-diagonal entries,
+/// `M^{1/2} 1_c / ‖M^{1/2} 1_c‖` (#n by #components, disjoint supports).
+fn null_vectors(l: &SparseMatrix, mass: &[f64]) -> Mat<f64> {
+    let n = l.nrows();
+    let mut parent: Vec<usize> = (0..n).collect();
+    fn find(p: &mut [usize], mut i: usize) -> usize {
+        while p[i] != i {
+            p[i] = p[p[i]];
+            i = p[i];
+        }
+        i
+    }
+    let (cp, ri, val) = (l.col_ptr(), l.row_idx(), l.val());
+    for j in 0..n {
+        for q in cp[j]..cp[j + 1] {
+            if ri[q] != j && val[q] != 0.0 {
+                let (a, b) = (find(&mut parent, ri[q]), find(&mut parent, j));
+                if a != b {
+                    parent[a.max(b)] = a.min(b);
+                }
+            }
+        }
+    }
+    let mut label = vec![usize::MAX; n];
+    let mut roots = Vec::new();
+    for i in 0..n {
+        let r = find(&mut parent, i);
+        if label[r] == usize::MAX {
+            label[r] = roots.len();
+            roots.push(r);
+        }
+        label[i] = label[r];
+    }
+    let d = roots.len();
+    let mut area = vec![0.0; d];
+    for i in 0..n {
+        area[label[i]] += mass[i];
+    }
+    let mut y = Mat::<f64>::zeros(n, d);
+    for i in 0..n {
+        y[(i, label[i])] = (mass[i] / area[label[i]]).sqrt();
+    }
+    y
 }
 
 /// `a` (= Ls − σI) shifted to Ls − τI.
