@@ -1,8 +1,9 @@
-//! Spectrum benchmark (scratch version; loader replaced by meshsal::io once it lands).
+//! Spectrum stage benchmark: `cargo run --release --example bench_spectrum -- MESH [runs] [threads] [block]`.
+//! Env knobs for experiments: NOLAG, RTOL (or `none`), CTOL, GUARDS.
+use meshsal::Progress;
 use meshsal::linalg::par_for_threads;
 use meshsal::operators::{cotan_laplacian, mass_voronoi};
 use meshsal::spectrum::{EigenSolver, EigsOptions};
-use meshsal::{Progress, TriMesh};
 use std::time::Instant;
 
 fn main() {
@@ -14,9 +15,11 @@ fn main() {
     let k = 200;
     let mesh = meshsal::io::read_mesh(std::path::Path::new(path)).unwrap();
     let par = par_for_threads(threads);
-    let mut opts = EigsOptions::default();
-    opts.block = block;
-    opts.lagged = std::env::var("NOLAG").is_err();
+    let mut opts = EigsOptions {
+        block,
+        lagged: std::env::var("NOLAG").is_err(),
+        ..EigsOptions::default()
+    };
     if let Ok(t) = std::env::var("RTOL") {
         opts.converge_residual = if t == "none" {
             None

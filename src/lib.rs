@@ -8,8 +8,13 @@
 //! feature matrix is decomposed by GoDec (Eq. 5) into low-rank + sparse parts, and local and
 //! global saliency are read off the sparse part (Eq. 7–8).
 
+// Numeric kernels index several arrays by one loop variable, and `!(x > 0.0)` is how NaN
+// is rejected on purpose; neither lint helps here.
+#![allow(clippy::needless_range_loop, clippy::neg_cmp_op_on_partial_ord)]
+
 pub mod baselines;
 pub mod biharmonic;
+pub mod cancel;
 pub mod descriptor;
 pub mod error;
 pub mod io;

@@ -1,3 +1,4 @@
+#![allow(clippy::needless_range_loop)]
 //! The spectrum of a fine icosphere against the unit sphere's `l(l+1)` (multiplicity 2l+1).
 
 use meshsal::Progress;

@@ -1,20 +1,30 @@
 //! clap subcommands; each lives in its own file and calls into the library.
 
+mod eval_seg;
 mod info;
+mod interrupt;
 mod render;
+mod saliency_input;
+mod segment;
 mod spectrum;
 
 use clap::{Parser, Subcommand};
+use meshsal::io::ReadOptions;
 use meshsal::{Error, Progress};
 
 const EXIT_CODES: &str = "\
 Exit codes:
-  0  success
-  1  other failure (e.g. an output file cannot be written)
-  2  usage error
-  3  unreadable or invalid input
-  4  numerical failure (e.g. a spectrum that fails its check)
-  5  resource limit (e.g. --max-vertices)";
+  0    success
+  1    other failure (e.g. an output file cannot be written)
+  2    usage error (unknown flag, bad value, missing argument)
+  3    unreadable or invalid input (the message names the file and the problem)
+  4    numerical failure (e.g. a spectrum that fails its check)
+  5    resource limit (--max-vertices, a file above 4 GiB)
+  130  interrupted by SIGINT (Ctrl-C), 143 by SIGTERM: no partial output is left
+Errors are one line on stderr, \"error: <file>: <problem>\"; warnings start with \"warning:\".";
+
+/// Default of `--max-vertices`.
+pub const DEFAULT_MAX_VERTICES: usize = 2_000_000;
 
 #[derive(Parser, Debug)]
 #[command(name = "meshsal", version, about, after_help = EXIT_CODES)]
@@ -25,6 +35,10 @@ struct Cli {
     /// No progress output on stderr (warnings and errors are still printed).
     #[arg(long, short = 'q', global = true)]
     quiet: bool,
+    /// Refuse meshes with more vertices than this (exit code 5), checked on the file's header
+    /// before anything is allocated and again after cleaning.
+    #[arg(long, global = true, value_name = "N", default_value_t = DEFAULT_MAX_VERTICES)]
+    max_vertices: usize,
     #[command(subcommand)]
     command: Command,
 }
@@ -33,6 +47,10 @@ struct Cli {
 enum Command {
     /// One screen about a mesh: counts, cleaning, boundary, components, Euler characteristic.
     Info(info::Args),
+    /// k-means segmentation over faces, guided by the global saliency: <stem>.seg + segments.ply.
+    Segment(segment::Args),
+    /// Princeton Segmentation Benchmark metrics of plain and saliency-guided k-means.
+    EvalSeg(eval_seg::Args),
     /// A PNG of a mesh, plain or colored by a per-vertex scalar, from one or several views.
     Render(render::Args),
     /// The k smallest eigenpairs of the cotan Laplacian (Eq. 1–2) and the low-frequency model
@@ -45,6 +63,8 @@ enum Command {
 pub struct Ctx {
     pub threads: usize,
     pub progress: Progress,
+    /// Limits for every mesh read (`--max-vertices`).
+    pub read: ReadOptions,
 }
 
 /// Parses the command line, runs the subcommand, returns the process exit code.
@@ -64,8 +84,15 @@ pub fn run() -> i32 {
     let ctx = Ctx {
         threads,
         progress: Progress::new(cli.quiet),
+        read: ReadOptions {
+            max_vertices: Some(cli.max_vertices),
+        },
     };
+    interrupt::install();
     let result: Result<(), Error> = dispatch(cli.command, &ctx);
+    if let Some(code) = interrupt::finish() {
+        return code;
+    }
     match result {
         Ok(()) => 0,
         Err(e) => {
@@ -78,6 +105,8 @@ pub fn run() -> i32 {
 fn dispatch(command: Command, ctx: &Ctx) -> Result<(), Error> {
     match command {
         Command::Info(a) => info::run(&a, ctx),
+        Command::Segment(a) => segment::run(&a, ctx),
+        Command::EvalSeg(a) => eval_seg::run(&a, ctx),
         Command::Render(a) => render::run(&a, ctx),
         Command::Spectrum(a) => spectrum::run(&a, ctx),
     }

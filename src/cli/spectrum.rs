@@ -14,7 +14,7 @@
 
 use super::Ctx;
 use meshsal::io::atomic::{create_dir, write_atomic};
-use meshsal::io::{npy::write_npy_2d, ply::write_ply, read_mesh};
+use meshsal::io::{load_mesh_with, npy::write_npy_2d, ply::write_ply};
 use meshsal::linalg::par_for_threads;
 use meshsal::mesh::clean::clean;
 use meshsal::spectrum::{SpectrumReport, eigs_per_component, lowfreq_components};
@@ -69,7 +69,7 @@ pub fn run(args: &Args, ctx: &Ctx) -> Result<()> {
         return Err(Error::usage("-k must be at least 1"));
     }
     let t = Instant::now();
-    let raw = read_mesh(&args.mesh)?;
+    let raw = load_mesh_with(&args.mesh, &ctx.read)?.mesh;
     st.read = t.elapsed().as_secs_f64();
     let t = Instant::now();
     let c = clean(&raw);

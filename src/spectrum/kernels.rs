@@ -26,6 +26,7 @@ fn madd<const FMA: bool>(a: f64, b: f64, c: f64) -> f64 {
 
 /// The kernel body; `g` is row-major j0 × B.
 #[inline(always)]
+#[allow(clippy::too_many_arguments)]
 fn fused_body<const B: usize, const FMA: bool>(
     v: MatRef<'_, f64>,
     j0: usize,
