@@ -4,6 +4,7 @@
 //! - V^m (Eq. 1, all 200 modes) within 1e-6·R, R = `TriMesh::extent_radius` of V;
 //! - the mean curvature of V^m (its own L, M, normals) within 1e-9 of its largest magnitude on
 //!   the reference's V^m, and within 1e-7 end to end (ill-conditioned on decimated meshes).
+//!
 //! The reference meshes have no duplicate vertices: compared in file order.
 
 use meshsal::Progress;
