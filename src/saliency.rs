@@ -253,14 +253,7 @@ pub fn saliency(mesh: &TriMesh, params: &Params, progress: &Progress) -> Result<
         threads: params.threads.max(1),
         ..StreamOptions::default()
     };
-    let feats = descriptor::features(
-        &levels,
-        &emb,
-        dmax,
-        &params.shape_context,
-        &opts,
-        progress,
-    )?;
+    let feats = descriptor::features(&levels, &emb, dmax, &params.shape_context, &opts, progress)?;
     let t_stream = t.elapsed().as_secs_f64();
     let (dist_share, cont_share) = feats.stats.stage_shares();
     times.dist = t_dmax + t_stream * dist_share;
@@ -276,8 +269,15 @@ pub fn saliency(mesh: &TriMesh, params: &Params, progress: &Progress) -> Result<
     let t = Instant::now();
     let mut xl = x.subrows(rows_l.start, rows_l.len()).to_owned();
     params.scaling.apply(xl.as_mut());
-    let (rank_local, godec_local, local) =
-        decompose(xl.as_ref(), params.rank_local, card, params, par, progress, "local")?;
+    let (rank_local, godec_local, local) = decompose(
+        xl.as_ref(),
+        params.rank_local,
+        card,
+        params,
+        par,
+        progress,
+        "local",
+    )?;
     drop(xl);
     times.loc = t.elapsed().as_secs_f64();
 
@@ -453,7 +453,7 @@ pub fn saliency_mesh(mesh: &TriMesh, params: &Params, progress: &Progress) -> Re
         return Err(Error::invalid("the mesh has no faces"));
     }
     let mut comps = components(mesh);
-    comps.sort_by(|a, b| b.vertices.len().cmp(&a.vertices.len()));
+    comps.sort_by_key(|c| std::cmp::Reverse(c.vertices.len()));
     let mut local = vec![0.0; n];
     let mut global = vec![0.0; n];
     let mut times = StageTimes::default();

@@ -35,12 +35,36 @@ fn top(values: &[f64], frac: f64) -> Vec<usize> {
 fn bumps_are_the_local_saliency_peaks() {
     // six Gaussian bumps of different widths and heights on a smooth sphere
     let bumps = [
-        Bump { center: [1.0, 0.2, 0.1], width: 0.25, height: 0.20 },
-        Bump { center: [-0.3, 1.0, 0.2], width: 0.18, height: 0.15 },
-        Bump { center: [0.1, -0.4, 1.0], width: 0.12, height: 0.10 },
-        Bump { center: [-1.0, -0.5, -0.3], width: 0.30, height: 0.25 },
-        Bump { center: [0.2, -1.0, -0.6], width: 0.15, height: 0.12 },
-        Bump { center: [0.4, 0.5, -1.0], width: 0.10, height: 0.08 },
+        Bump {
+            center: [1.0, 0.2, 0.1],
+            width: 0.25,
+            height: 0.20,
+        },
+        Bump {
+            center: [-0.3, 1.0, 0.2],
+            width: 0.18,
+            height: 0.15,
+        },
+        Bump {
+            center: [0.1, -0.4, 1.0],
+            width: 0.12,
+            height: 0.10,
+        },
+        Bump {
+            center: [-1.0, -0.5, -0.3],
+            width: 0.30,
+            height: 0.25,
+        },
+        Bump {
+            center: [0.2, -1.0, -0.6],
+            width: 0.15,
+            height: 0.12,
+        },
+        Bump {
+            center: [0.4, 0.5, -1.0],
+            width: 0.10,
+            height: 0.08,
+        },
     ];
     let mesh = bumpy_sphere(5, &bumps);
     let s = saliency(&mesh, &params(), &Progress::hidden()).unwrap();
@@ -51,8 +75,8 @@ fn bumps_are_the_local_saliency_peaks() {
             .zip(&centers)
             .any(|(b, &c)| angle(mesh.vertices[i], c) <= 2.5 * b.width)
     };
-    let area_share = (0..mesh.n_vertices()).filter(|&i| on_bump(i)).count() as f64
-        / mesh.n_vertices() as f64;
+    let area_share =
+        (0..mesh.n_vertices()).filter(|&i| on_bump(i)).count() as f64 / mesh.n_vertices() as f64;
     let t = top(&s.local, 0.05);
     let precision = t.iter().filter(|&&i| on_bump(i)).count() as f64 / t.len() as f64;
     eprintln!(
@@ -66,7 +90,8 @@ fn bumps_are_the_local_saliency_peaks() {
     // every bump is found: each holds at least one top-5% vertex
     for (b, &c) in bumps.iter().zip(&centers) {
         assert!(
-            t.iter().any(|&i| angle(mesh.vertices[i], c) <= 2.5 * b.width),
+            t.iter()
+                .any(|&i| angle(mesh.vertices[i], c) <= 2.5 * b.width),
             "bump at {:?} has no top-5% vertex",
             b.center
         );

@@ -2,22 +2,30 @@
 
 mod eval_seg;
 mod info;
+mod interrupt;
 mod render;
 mod saliency;
 mod saliency_input;
 mod segment;
+mod spectrum;
 
 use clap::{Parser, Subcommand};
+use meshsal::io::ReadOptions;
 use meshsal::{Error, Progress};
 
 const EXIT_CODES: &str = "\
 Exit codes:
-  0  success
-  1  other failure (e.g. an output file cannot be written)
-  2  usage error
-  3  unreadable or invalid input
-  4  numerical failure (e.g. a spectrum that fails its check)
-  5  resource limit (e.g. --max-vertices)";
+  0    success
+  1    other failure (e.g. an output file cannot be written)
+  2    usage error (unknown flag, bad value, missing argument)
+  3    unreadable or invalid input (the message names the file and the problem)
+  4    numerical failure (e.g. a spectrum that fails its check)
+  5    resource limit (--max-vertices, a file above 4 GiB)
+  130  interrupted by SIGINT (Ctrl-C), 143 by SIGTERM: no partial output is left
+Errors are one line on stderr, \"error: <file>: <problem>\"; warnings start with \"warning:\".";
+
+/// Default of `--max-vertices`.
+pub const DEFAULT_MAX_VERTICES: usize = 2_000_000;
 
 #[derive(Parser, Debug)]
 #[command(name = "meshsal", version, about, after_help = EXIT_CODES)]
@@ -28,6 +36,10 @@ struct Cli {
     /// No progress output on stderr (warnings and errors are still printed).
     #[arg(long, short = 'q', global = true)]
     quiet: bool,
+    /// Refuse meshes with more vertices than this (exit code 5), checked on the file's header
+    /// before anything is allocated and again after cleaning.
+    #[arg(long, global = true, value_name = "N", default_value_t = DEFAULT_MAX_VERTICES)]
+    max_vertices: usize,
     #[command(subcommand)]
     command: Command,
 }
@@ -44,6 +56,9 @@ enum Command {
     Saliency(saliency::Args),
     /// A PNG of a mesh, plain or colored by a per-vertex scalar, from one or several views.
     Render(render::Args),
+    /// The k smallest eigenpairs of the cotan Laplacian (Eq. 1–2) and the low-frequency model
+    /// (Eq. 1): eigenvalues.csv, eigenvectors.npy, lowfreq.ply, timings.json.
+    Spectrum(spectrum::Args),
 }
 
 /// What every subcommand gets besides its own arguments.
@@ -51,6 +66,8 @@ enum Command {
 pub struct Ctx {
     pub threads: usize,
     pub progress: Progress,
+    /// Limits for every mesh read (`--max-vertices`).
+    pub read: ReadOptions,
 }
 
 /// Parses the command line, runs the subcommand, returns the process exit code.
@@ -70,8 +87,15 @@ pub fn run() -> i32 {
     let ctx = Ctx {
         threads,
         progress: Progress::new(cli.quiet),
+        read: ReadOptions {
+            max_vertices: Some(cli.max_vertices),
+        },
     };
+    interrupt::install();
     let result: Result<(), Error> = dispatch(cli.command, &ctx);
+    if let Some(code) = interrupt::finish() {
+        return code;
+    }
     match result {
         Ok(()) => 0,
         Err(e) => {
@@ -88,5 +112,6 @@ fn dispatch(command: Command, ctx: &Ctx) -> Result<(), Error> {
         Command::EvalSeg(a) => eval_seg::run(&a, ctx),
         Command::Render(a) => render::run(&a, ctx),
         Command::Saliency(a) => saliency::run(&a, ctx),
+        Command::Spectrum(a) => spectrum::run(&a, ctx),
     }
 }

@@ -70,10 +70,10 @@ struct Input {
     clean: CleanMesh,
 }
 
-fn load(args: &Args) -> Result<Input> {
+fn load(args: &Args, ctx: &Ctx) -> Result<Input> {
     match &args.mesh {
         Some(p) => {
-            let raw = io::read_mesh(p)?;
+            let raw = io::load_mesh_with(p, &ctx.read)?.mesh;
             let clean = clean(&raw);
             if clean.mesh.n_faces() == 0 {
                 return Err(Error::input(p, "no usable faces (all degenerate or none)"));
@@ -104,7 +104,7 @@ fn load(args: &Args) -> Result<Input> {
 
 pub fn run(args: &Args, ctx: &Ctx) -> Result<()> {
     let t0 = Instant::now();
-    let input = load(args)?;
+    let input = load(args, ctx)?;
     let out = args
         .output
         .clone()

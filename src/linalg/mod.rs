@@ -2,8 +2,16 @@
 //! sparse linear algebra through here, so a faer upgrade touches one folder.
 //!
 //! Parallelism is explicit, faer style: functions that can use threads take a [`Par`].
+//!
+//! - [`sparse`]: the CSC [`SparseMatrix`], products with dense blocks, the reusable
+//!   [`Cholesky`] solver.
 
-pub use faer::{Col, ColMut, ColRef, Mat, MatMut, MatRef, Par};
+pub mod sparse;
+mod supernodal;
+
+pub use faer::prelude::{IntoConst, Reborrow, ReborrowMut};
+pub use faer::{Accum, Col, ColMut, ColRef, Mat, MatMut, MatRef, Par, Side};
+pub use sparse::{Cholesky, SparseMatrix};
 
 /// `Par` for `threads` worker threads (`Par::Seq` for 0 or 1).
 pub fn par_for_threads(threads: usize) -> Par {
@@ -12,6 +20,12 @@ pub fn par_for_threads(threads: usize) -> Par {
     } else {
         Par::rayon(threads)
     }
+}
+
+/// Sets faer's global parallelism (used by its high-level dense decompositions: QR,
+/// Cholesky, eigen). Library stages that call those set it explicitly from their `Par`.
+pub fn set_global_par(par: Par) {
+    faer::set_global_parallelism(par);
 }
 
 /// `dst = alpha · lhs · rhs` (dense GEMM, faer's kernels; any strides).
@@ -27,6 +41,22 @@ pub fn matmul(
     par: Par,
 ) {
     faer::linalg::matmul::matmul(dst, faer::Accum::Replace, lhs, rhs, alpha, par);
+}
+
+/// `dst = alpha · lhs · rhs` (`Accum::Replace`) or `dst += alpha · lhs · rhs` (`Accum::Add`).
+///
+/// - `dst`  m by n
+/// - `lhs`  m by k
+/// - `rhs`  k by n
+pub fn matmul_accum(
+    dst: MatMut<'_, f64>,
+    accum: Accum,
+    lhs: MatRef<'_, f64>,
+    rhs: MatRef<'_, f64>,
+    alpha: f64,
+    par: Par,
+) {
+    faer::linalg::matmul::matmul(dst, accum, lhs, rhs, alpha, par);
 }
 
 /// A mutable row-major view: `nrows` by `ncols`, rows `row_stride` elements apart.
