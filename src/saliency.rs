@@ -89,9 +89,16 @@ pub struct Params {
     pub rank: RankParams,
     /// Seed of every random choice (BRP test matrices, k-means): same input, same output.
     pub seed: u64,
-    /// Worker threads (the stream gives each thread whole source blocks; dense stages get a
-    /// faer `Par` of this many threads).
+    /// Worker threads of the O(n²) stream (Dist + Cont): each thread owns whole source blocks,
+    /// so the features do not depend on this number (bit for bit).
     pub threads: usize,
+    /// Threads of the dense stages (spectrum, Dmax, rank estimate, GoDec) as a faer `Par`.
+    /// Default 1: on the 2-vCPU machines of DESIGN.md §3 a second thread made them no faster
+    /// (spectrum of dinosaur 6.8 → 9.2 s, GoDec at 28k columns 9.2 → 9.6 s, loaded machine,
+    /// README "Performance"), and faer's threaded reductions round differently, which the
+    /// (non-converging, hard-thresholding) GoDec amplifies from 1e-13 in the features to
+    /// several percent in the local saliency. With 1 the results do not depend on `threads`.
+    pub dense_threads: usize,
     /// Skip the O(n²) stream's far tiles (exact; off only for checking).
     pub prune: bool,
     /// Keep the raw features f^h, f^l in the result (for `--features`).
@@ -114,6 +121,7 @@ impl Default for Params {
             rank: RankParams::default(),
             seed: 0,
             threads: 1,
+            dense_threads: 1,
             prune: true,
             keep_features: false,
         }
@@ -208,7 +216,7 @@ pub fn saliency(mesh: &TriMesh, params: &Params, progress: &Progress) -> Result<
     if params.eigen < 3 {
         return Err(Error::usage("--eigen must be at least 3"));
     }
-    let par = par_for_threads(params.threads);
+    let par = par_for_threads(params.dense_threads);
     let t_all = Instant::now();
     let mut times = StageTimes::default();
 

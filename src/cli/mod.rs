@@ -1,5 +1,6 @@
 //! clap subcommands; each lives in its own file and calls into the library.
 
+mod bench;
 mod eval_seg;
 mod info;
 mod interrupt;
@@ -59,6 +60,12 @@ enum Command {
     /// The k smallest eigenpairs of the cotan Laplacian (Eq. 1–2) and the low-frequency model
     /// (Eq. 1): eigenvalues.csv, eigenvectors.npy, lowfreq.ply, timings.json.
     Spectrum(spectrum::Args),
+    /// The paper's Table 1 on this machine: seconds per stage, peak RSS and tile-prune share
+    /// per mesh (medians of --runs child processes): bench.md, bench.json.
+    Bench(bench::Args),
+    /// One measured run of `bench` (internal: prints one JSON line).
+    #[command(hide = true)]
+    BenchRun(bench::RunArgs),
 }
 
 /// What every subcommand gets besides its own arguments.
@@ -113,5 +120,7 @@ fn dispatch(command: Command, ctx: &Ctx) -> Result<(), Error> {
         Command::Render(a) => render::run(&a, ctx),
         Command::Saliency(a) => saliency::run(&a, ctx),
         Command::Spectrum(a) => spectrum::run(&a, ctx),
+        Command::Bench(a) => bench::run(&a, ctx),
+        Command::BenchRun(a) => bench::run_child(&a, ctx),
     }
 }
