@@ -4,6 +4,7 @@
 
 use super::{Ctx, saliency_input};
 use meshsal::io::atomic::write_atomic;
+use meshsal::io::npy;
 use meshsal::mesh::clean::clean;
 use meshsal::segmentation::kmeans::{Guidance, KMeansParams, face_saliency, kmeans_segment};
 use meshsal::segmentation::{
@@ -31,10 +32,18 @@ pub struct Args {
     /// Also write the averages as JSON: {"kmeans": {metric: value}, "saliency-kmeans": {…}}.
     #[arg(long, value_name = "FILE")]
     pub json: Option<PathBuf>,
-    /// Saliency folders per model, `DIR/<id>/global.npy` (as `meshsal saliency -o DIR/<id>`
-    /// writes them), used by the saliency-guided run.
+    /// Cache of the per-model saliency: `DIR/<id>/global.npy` (+ `local.npy`), the layout
+    /// `meshsal saliency -o DIR/<id>` writes. A model whose folder is missing is computed by the
+    /// pipeline and written there; an existing folder is reused as it is (delete it after
+    /// changing the pipeline). Without this option the saliency is computed and not kept.
     #[arg(long, value_name = "DIR")]
     pub saliency_cache: Option<PathBuf>,
+    /// μ of the guided run (share of the saliency jump in the non-geodesic face distance).
+    #[arg(long, default_value_t = Guidance::default().weight)]
+    pub saliency_weight: f64,
+    /// b of the guided run (seeds maximize distance × (b + normalized saliency)).
+    #[arg(long, default_value_t = Guidance::default().seed_bias)]
+    pub seed_bias: f64,
     /// Only plain k-means.
     #[arg(long)]
     pub no_saliency: bool,
@@ -118,17 +127,23 @@ fn select(
     Ok(out)
 }
 
-/// The global saliency of a model's clean mesh, per face.
-fn model_saliency(args: &Args, m: &LoadedModel) -> Result<Vec<f64>> {
+/// The global saliency of a model's clean mesh, per face: from the cache folder when it holds
+/// the model, else computed by the pipeline (and written to the cache when there is one).
+fn model_saliency(args: &Args, m: &LoadedModel, ctx: &Ctx) -> Result<Vec<f64>> {
     let c = clean(&m.mesh);
-    let Some(cache) = &args.saliency_cache else {
-        return Err(Error::usage(
-            "this build computes no saliency inside `eval-seg` yet: pass --saliency-cache DIR (with DIR/<id>/global.npy from `meshsal saliency`) or --no-saliency",
-        ));
-    };
-    let dir = cache.join(&m.id);
-    let v = saliency_input::read_field(&dir, "global", m.mesh.n_vertices())?;
-    face_saliency(&c.mesh, &c.to_clean_vertices(&v))
+    let dir = args.saliency_cache.as_ref().map(|d| d.join(&m.id));
+    if let Some(dir) = dir.as_ref().filter(|d| d.join("global.npy").is_file()) {
+        let v = saliency_input::read_field(dir, "global", m.mesh.n_vertices())?;
+        return face_saliency(&c.mesh, &c.to_clean_vertices(&v));
+    }
+    let (local, global) =
+        saliency_input::compute(&c.mesh, saliency_input::default_params(ctx.threads), ctx)?;
+    if let Some(dir) = &dir {
+        meshsal::io::atomic::create_dir(dir)?;
+        npy::write_npy_1d(&dir.join("local.npy"), &c.to_input_vertices(&local, 0.0))?;
+        npy::write_npy_1d(&dir.join("global.npy"), &c.to_input_vertices(&global, 0.0))?;
+    }
+    face_saliency(&c.mesh, &global)
 }
 
 /// Runs k-means on model `m` (clean mesh; labels back per input face) and scores it.
@@ -178,10 +193,25 @@ pub fn run(args: &Args, ctx: &Ctx) -> Result<()> {
     let saliency: Vec<Option<Vec<f64>>> = if args.no_saliency {
         vec![None; loaded.len()]
     } else {
-        loaded
+        let bar = ctx.progress.bar("saliency", loaded.len() as u64);
+        let s = loaded
             .iter()
-            .map(|m| model_saliency(args, m).map(Some))
-            .collect::<Result<_>>()?
+            .map(|m| {
+                let r = model_saliency(args, m, ctx).map(Some);
+                bar.inc(1);
+                r
+            })
+            .collect::<Result<_>>()?;
+        bar.finish_and_clear();
+        s
+    };
+    let t_saliency = t0.elapsed().as_secs_f64();
+    if args.seed_bias.is_nan() || args.seed_bias < 0.0 {
+        return Err(Error::usage("--seed-bias must be non-negative"));
+    }
+    let guidance = Guidance {
+        weight: args.saliency_weight,
+        seed_bias: args.seed_bias,
     };
     let bar = ctx.progress.bar("k-means", loaded.len() as u64);
     let per_model: Vec<(SegMetrics, Option<SegMetrics>)> = loaded
@@ -190,7 +220,7 @@ pub fn run(args: &Args, ctx: &Ctx) -> Result<()> {
         .map(|(m, s)| {
             let plain = run_kmeans(m, None, Guidance::NONE)?;
             let guided = match s {
-                Some(s) => Some(run_kmeans(m, Some(s), Guidance::default())?),
+                Some(s) => Some(run_kmeans(m, Some(s), guidance)?),
                 None => None,
             };
             bar.inc(1);
@@ -227,7 +257,13 @@ pub fn run(args: &Args, ctx: &Ctx) -> Result<()> {
     if let Some(g) = &guided {
         println!("{}", row("saliency-kmeans", g));
     }
-    println!("\n({:.1} s)", t0.elapsed().as_secs_f64());
+    println!(
+        "\n({:.1} s: loading + saliency {t_saliency:.1} s, k-means {:.1} s; guidance μ = {}, b = {})",
+        t0.elapsed().as_secs_f64(),
+        t0.elapsed().as_secs_f64() - t_saliency,
+        guidance.weight,
+        guidance.seed_bias
+    );
     if let Some(j) = &args.json {
         let mut entries = vec![("kmeans", &plain)];
         if let Some(g) = &guided {

@@ -7,6 +7,7 @@ mod render;
 mod saliency;
 mod saliency_input;
 mod segment;
+mod smooth;
 mod spectrum;
 
 use clap::{Parser, Subcommand};
@@ -54,6 +55,8 @@ enum Command {
     EvalSeg(eval_seg::Args),
     /// Local and global saliency (the paper's method): saliency.csv, .npy, .ply, timings.json.
     Saliency(saliency::Args),
+    /// Laplacian smoothing with the local saliency as constraint weights (salient parts held).
+    Smooth(smooth::Args),
     /// A PNG of a mesh, plain or colored by a per-vertex scalar, from one or several views.
     Render(render::Args),
     /// The k smallest eigenpairs of the cotan Laplacian (Eq. 1–2) and the low-frequency model
@@ -110,6 +113,7 @@ fn dispatch(command: Command, ctx: &Ctx) -> Result<(), Error> {
         Command::Info(a) => info::run(&a, ctx),
         Command::Segment(a) => segment::run(&a, ctx),
         Command::EvalSeg(a) => eval_seg::run(&a, ctx),
+        Command::Smooth(a) => smooth::run(&a, ctx),
         Command::Render(a) => render::run(&a, ctx),
         Command::Saliency(a) => saliency::run(&a, ctx),
         Command::Spectrum(a) => spectrum::run(&a, ctx),

@@ -1,7 +1,11 @@
 //! Reading a saliency folder written by `meshsal saliency` (the contract of issue 3):
-//! `DIR/local.npy` and `DIR/global.npy`, f64, one value per input vertex in file order.
+//! `DIR/local.npy` and `DIR/global.npy`, f64, one value per input vertex in file order; or
+//! computing the same fields with the pipeline when no folder is given.
 
+use super::Ctx;
+use meshsal::TriMesh;
 use meshsal::io::npy::read_npy;
+use meshsal::saliency::{Params, saliency_mesh};
 use meshsal::{Error, Result};
 use std::path::Path;
 
@@ -29,4 +33,27 @@ pub fn read_field(dir: &Path, field: &str, n_input_vertices: usize) -> Result<Ve
         return Err(Error::input(&path, "non-finite saliency value"));
     }
     Ok(values)
+}
+
+/// The local and global saliency of a clean mesh computed by the pipeline
+/// ([`meshsal::saliency::saliency_mesh`], default [`Params`] with the command's thread count),
+/// for the commands that take `--saliency DIR` and compute it themselves without one.
+///
+/// - `mesh` a clean mesh (#V vertices)
+/// - returns (local, global), each #V per clean vertex
+pub fn compute(mesh: &TriMesh, params: Params, ctx: &Ctx) -> Result<(Vec<f64>, Vec<f64>)> {
+    ctx.progress.info(format!(
+        "computing the saliency ({} vertices; pass --saliency DIR to reuse a `meshsal saliency` folder)",
+        mesh.n_vertices()
+    ));
+    let s = saliency_mesh(mesh, &params, &ctx.progress)?;
+    Ok((s.local, s.global))
+}
+
+/// Default pipeline [`Params`] with `threads` workers.
+pub fn default_params(threads: usize) -> Params {
+    Params {
+        threads,
+        ..Params::default()
+    }
 }

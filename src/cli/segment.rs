@@ -17,7 +17,8 @@ pub struct Args {
     /// Number of segments.
     #[arg(short = 'k', long = "segments")]
     pub k: usize,
-    /// Saliency folder from `meshsal saliency` (its global.npy guides the segmentation).
+    /// Saliency folder from `meshsal saliency` (its global.npy guides the segmentation); without
+    /// it (and without --no-saliency) the global saliency is computed first.
     #[arg(long, value_name = "DIR", conflicts_with = "no_saliency")]
     pub saliency: Option<PathBuf>,
     /// Plain k-means: no saliency.
@@ -83,9 +84,13 @@ pub fn run(args: &Args, ctx: &Ctx) -> Result<()> {
             format!("{}/global.npy", dir.display()),
         )
     } else {
-        return Err(Error::usage(
-            "this build computes no saliency inside `segment` yet: pass --saliency DIR (from `meshsal saliency`) or --no-saliency",
-        ));
+        let (_, global) =
+            saliency_input::compute(&c.mesh, saliency_input::default_params(ctx.threads), ctx)?;
+        (
+            Some(face_saliency(&c.mesh, &global)?),
+            guidance,
+            "global saliency computed by the pipeline".to_string(),
+        )
     };
     let r = kmeans_segment(
         &c.mesh,
