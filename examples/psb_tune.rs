@@ -3,7 +3,8 @@
 //!
 //! `cargo run --release --example psb_tune -- BENCHMARK_DIR [SALIENCY_CACHE_DIR] [grid]`
 //!
-//! Environment: `KM_SEED_GEODESIC=0|1`, `KM_MIN_SHARE=x` override those k-means parameters.
+//! Environment: `KM_SEED_GEODESIC=0|1`, `KM_MIN_SHARE=x` override those k-means parameters;
+//! `PSB_TUNE_DUMP=FILE` appends one line per model and setting (`δ η μ b id 1−RI GCEa LCEa`).
 //!
 //! grid: `plain[:δ,…[:η,…]]` (δ × η) or `guided[:μ,…[:b,…[:δ[:η]]]]` (μ × b; needs the cache
 //! folder with `<id>/global.npy` per model).
@@ -55,7 +56,22 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     s.as_deref()
                 };
                 let r = kmeans_segment(&m.mesh, &p, s, g, &Progress::hidden()).unwrap();
-                m.score(&r.labels).unwrap()
+                let sc = m.score(&r.labels).unwrap();
+                if let Ok(f) = std::env::var("PSB_TUNE_DUMP") {
+                    use std::io::Write;
+                    let mut w = std::fs::OpenOptions::new()
+                        .create(true)
+                        .append(true)
+                        .open(f)
+                        .expect("PSB_TUNE_DUMP file");
+                    writeln!(
+                        w,
+                        "{delta} {eta} {} {} {} {} {} {}",
+                        g.weight, g.seed_bias, m.id, sc.rand_index, sc.gce_area, sc.lce_area
+                    )
+                    .expect("write PSB_TUNE_DUMP");
+                }
+                sc
             })
             .collect();
         (mean_metrics(&per), t.elapsed().as_secs_f64())

@@ -89,7 +89,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             let p = laplacian_smooth(&noisy, &ones, w, Par::Seq)?;
             let ep = shape_error(&clean, &p);
             for &alpha in &alphas {
-                let c = saliency_weights(&local, alpha)?;
+                let c = if std::env::var("SW_MODE").as_deref() == Ok("hold") {
+                    meshsal::segmentation::kmeans::normalize_saliency(&local)
+                        .iter()
+                        .map(|s| 1.0 + s / alpha)
+                        .collect()
+                } else {
+                    saliency_weights(&local, alpha)?
+                };
                 let g = laplacian_smooth(&noisy, &c, w, Par::Seq)?;
                 let eg = shape_error(&clean, &g);
                 println!(

@@ -25,8 +25,11 @@ use crate::linalg::{Mat, Par};
 use crate::mesh::TriMesh;
 use crate::operators::cotan_laplacian;
 
-/// Default strength `w` of `meshsal smooth`.
-pub const DEFAULT_STRENGTH: f64 = 2.0;
+/// Default strength `w` of `meshsal smooth`: 1 (README "Smoothing": on fandisk and max-planck
+/// with σ = 0.2 ē normal noise, w ≤ 1 is where the guided result beats plain smoothing of the
+/// same w on both RMS distance and normal error; at w ≥ 2 plain smoothing is ahead on the
+/// smooth max-planck bust).
+pub const DEFAULT_STRENGTH: f64 = 1.0;
 /// Default floor α of the saliency constraint weights.
 pub const DEFAULT_ALPHA: f64 = 0.1;
 
