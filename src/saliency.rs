@@ -386,6 +386,99 @@ fn decompose(
     Ok((used, summary, s))
 }
 
+/// A subspace of the feature matrix (§3.3): local (H and contours 1–5, Eq. 7) or global
+/// (contours 6–10, Eq. 8).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Subspace {
+    Local,
+    Global,
+}
+
+impl Subspace {
+    /// `local` or `global`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Subspace::Local => "local",
+            Subspace::Global => "global",
+        }
+    }
+}
+
+/// The saliency of one subspace at one rank ([`saliency_at_ranks`]).
+#[derive(Clone, Debug)]
+pub struct RankedSaliency {
+    /// How the rank was chosen (as for [`Saliency::rank_local`]).
+    pub rank: RankUsed,
+    pub godec: GodecSummary,
+    /// Eq. 7 or Eq. 8, one value per row of the features (#V of the component).
+    pub values: Vec<f64>,
+}
+
+/// GoDec (Eq. 5) and Eq. 7 / Eq. 8 on precomputed features, once per rank: the features, the
+/// feature matrix and its scaling are computed once, only the decomposition is repeated (the
+/// rank sweeps of the paper's Fig. 3).
+///
+/// - `features`  f^h, f^l of one component (#V by 161 each, raw), e.g. [`Saliency::features`]
+///   of a run with `keep_features`
+/// - `subspace`  which rows of the feature matrix
+/// - `ranks`     the r of each run (`Auto`: the §5.1 estimate)
+/// - `params`    scaling, GoDec and rank-estimate settings (the `rank_*` fields are ignored)
+/// - returns one [`RankedSaliency`] per entry of `ranks`, in order
+pub fn saliency_at_ranks(
+    features: &Features,
+    subspace: Subspace,
+    ranks: &[RankChoice],
+    params: &Params,
+    progress: &Progress,
+) -> Result<Vec<RankedSaliency>> {
+    let n = features.high.nrows();
+    if n == 0 || features.low.nrows() != n || features.low.ncols() != features.high.ncols() {
+        return Err(Error::invalid(format!(
+            "features of {}x{} and {}x{}: expected two #V by d blocks of the same shape",
+            features.high.nrows(),
+            features.high.ncols(),
+            features.low.nrows(),
+            features.low.ncols()
+        )));
+    }
+    let par = par_for_threads(params.threads);
+    let rows = match subspace {
+        Subspace::Local => descriptor::local_rows(&params.shape_context, params.local_contours),
+        Subspace::Global => descriptor::global_rows(&params.shape_context, params.local_contours),
+    };
+    if rows.end > features.high.ncols() || rows.is_empty() {
+        return Err(Error::invalid(format!(
+            "the {} subspace (rows {rows:?}) does not fit features of width {}",
+            subspace.name(),
+            features.high.ncols()
+        )));
+    }
+    let x = descriptor::feature_matrix(features);
+    let mut xs = x.subrows(rows.start, rows.len()).to_owned();
+    drop(x);
+    params.scaling.apply(xs.as_mut());
+    let card = params.card_factor * n;
+    ranks
+        .iter()
+        .map(|&choice| {
+            let (rank, godec, values) = decompose(
+                xs.as_ref(),
+                choice,
+                card,
+                params,
+                par,
+                progress,
+                subspace.name(),
+            )?;
+            Ok(RankedSaliency {
+                rank,
+                godec,
+                values,
+            })
+        })
+        .collect()
+}
+
 /// The saliency of a mesh with any number of connected components.
 #[derive(Clone, Debug)]
 pub struct MeshSaliency {
@@ -439,6 +532,50 @@ impl MeshSaliency {
             }
         }
         Some(out)
+    }
+}
+
+impl MeshSaliency {
+    /// [`saliency_at_ranks`] on every component of a run with `keep_features`, scattered back
+    /// to the mesh: one #V vector per entry of `ranks` (0 on skipped components), with the
+    /// rank used on the largest component.
+    ///
+    /// - `n`  #V of the mesh given to [`saliency_mesh`]
+    pub fn at_ranks(
+        &self,
+        n: usize,
+        subspace: Subspace,
+        ranks: &[RankChoice],
+        params: &Params,
+        progress: &Progress,
+    ) -> Result<Vec<(Vec<f64>, RankUsed)>> {
+        let mut out: Vec<(Vec<f64>, Option<RankUsed>)> =
+            ranks.iter().map(|_| (vec![0.0; n], None)).collect();
+        for c in &self.components {
+            let Some(r) = &c.result else { continue };
+            let f = r.features.as_ref().ok_or_else(|| {
+                Error::invalid("at_ranks needs a saliency run with keep_features")
+            })?;
+            if c.vertices.iter().any(|&v| v >= n) {
+                return Err(Error::invalid(format!(
+                    "a component vertex is outside a mesh of {n} vertices"
+                )));
+            }
+            let runs = saliency_at_ranks(f, subspace, ranks, params, progress)?;
+            for (slot, run) in out.iter_mut().zip(runs) {
+                for (row, &v) in c.vertices.iter().enumerate() {
+                    slot.0[v] = run.values[row];
+                }
+                // Components are largest first: the first one sets the reported rank.
+                slot.1.get_or_insert(run.rank);
+            }
+        }
+        out.into_iter()
+            .map(|(v, r)| {
+                r.map(|r| (v, r))
+                    .ok_or_else(|| Error::invalid("no component has a saliency"))
+            })
+            .collect()
     }
 }
 

@@ -1,6 +1,7 @@
 //! clap subcommands; each lives in its own file and calls into the library.
 
 mod eval_seg;
+mod figure;
 mod info;
 mod interrupt;
 mod render;
@@ -56,6 +57,8 @@ enum Command {
     Saliency(saliency::Args),
     /// A PNG of a mesh, plain or colored by a per-vertex scalar, from one or several views.
     Render(render::Args),
+    /// The paper's figures as one PNG each: ranks (Fig. 3), gallery (Fig. 6), compare (Fig. 4).
+    Figure(figure::Args),
     /// The k smallest eigenpairs of the cotan Laplacian (Eq. 1–2) and the low-frequency model
     /// (Eq. 1): eigenvalues.csv, eigenvectors.npy, lowfreq.ply, timings.json.
     Spectrum(spectrum::Args),
@@ -111,6 +114,7 @@ fn dispatch(command: Command, ctx: &Ctx) -> Result<(), Error> {
         Command::Segment(a) => segment::run(&a, ctx),
         Command::EvalSeg(a) => eval_seg::run(&a, ctx),
         Command::Render(a) => render::run(&a, ctx),
+        Command::Figure(a) => figure::run(&a, ctx),
         Command::Saliency(a) => saliency::run(&a, ctx),
         Command::Spectrum(a) => spectrum::run(&a, ctx),
     }
