@@ -449,7 +449,7 @@ pub fn saliency_at_ranks(
             features.low.ncols()
         )));
     }
-    let par = par_for_threads(params.threads);
+    let par = par_for_threads(params.dense_threads);
     let rows = match subspace {
         Subspace::Local => descriptor::local_rows(&params.shape_context, params.local_contours),
         Subspace::Global => descriptor::global_rows(&params.shape_context, params.local_contours),
