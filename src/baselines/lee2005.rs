@@ -245,6 +245,22 @@ pub fn lee2005(
     Ok(Lee2005 { saliency, levels })
 }
 
+/// Lee et al. 2005 with meshsal's own signed cotan mean curvature
+/// ([`crate::operators::mean_curvature`] of the cotan Laplacian and mixed-Voronoi mass).
+///
+/// - `mesh`  #V by 3 positions, #F by 3 faces
+/// - returns as [`lee2005`]
+pub fn lee2005_mesh(
+    mesh: &TriMesh,
+    params: &Lee2005Params,
+    progress: &Progress,
+) -> Result<Lee2005> {
+    let l = crate::operators::cotan_laplacian(mesh);
+    let mass = crate::operators::mass_voronoi(mesh);
+    let h = crate::operators::mean_curvature(mesh, &l, &mass);
+    lee2005(mesh, &h, params, progress)
+}
+
 /// `(x − min)/(max − min)`, or all zeros when `max == min` (the oracle's `normalize01`).
 pub fn minmax01(x: &[f64]) -> Vec<f64> {
     let lo = x.iter().cloned().fold(f64::INFINITY, f64::min);

@@ -1,12 +1,18 @@
 //! The methods the paper compares with (Fig. 4): Lee et al. 2005 ([`lee2005`]) and Song et
-//! al. 2014 (to come), next to the paper's own low-rank method, selected by [`Method`].
+//! al. 2014 ([`song2014`]), next to the paper's own low-rank method, selected by [`Method`].
 
+pub mod compare;
 pub mod lee2005;
+pub mod song2014;
 pub mod spatial;
 
-pub use lee2005::{Lee2005, Lee2005Params, lee2005};
+pub use lee2005::{Lee2005, Lee2005Params, lee2005, lee2005_mesh};
+pub use song2014::{Song2014, Song2014Params, song2014};
 
 use crate::error::{Error, Result};
+use crate::linalg::Par;
+use crate::mesh::TriMesh;
+use crate::progress::Progress;
 use std::fmt;
 use std::str::FromStr;
 
@@ -32,6 +38,15 @@ impl Method {
             Method::Lowrank => "lowrank",
             Method::Lee2005 => "lee2005",
             Method::Song2014 => "song2014",
+        }
+    }
+
+    /// The display name of figures and tables (e.g. a panel title of `meshsal figure compare`).
+    pub fn title(self) -> &'static str {
+        match self {
+            Method::Lowrank => "Ours (low-rank)",
+            Method::Lee2005 => "Lee et al. 2005",
+            Method::Song2014 => "Song et al. 2014",
         }
     }
 
@@ -64,6 +79,29 @@ impl FromStr for Method {
                     "unknown saliency method '{s}' (expected one of: lowrank, lee2005, song2014)"
                 ))
             })
+    }
+}
+
+/// Runs a baseline with its default parameters on a clean mesh.
+///
+/// - `mesh`  #V by 3 positions, #F by 3 faces (welded, as from [`crate::mesh::clean::clean`])
+/// - `par`   parallelism for the eigensolver (Song); the neighbourhood loops use rayon's pool
+/// - returns #V saliency values (raw, in the method's own units)
+///
+/// Errors: [`Method::Lowrank`] is not a baseline (usage error: the pipeline in
+/// [`crate::saliency`] runs it); the methods' own input and numerical errors.
+pub fn run_baseline(
+    method: Method,
+    mesh: &TriMesh,
+    par: Par,
+    progress: &Progress,
+) -> Result<Vec<f64>> {
+    match method {
+        Method::Lowrank => Err(Error::usage(
+            "lowrank is the paper's pipeline (meshsal::saliency), not a baseline",
+        )),
+        Method::Lee2005 => Ok(lee2005_mesh(mesh, &Lee2005Params::default(), progress)?.saliency),
+        Method::Song2014 => Ok(song2014(mesh, &Song2014Params::default(), par, progress)?.saliency),
     }
 }
 

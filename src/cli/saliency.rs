@@ -1,13 +1,19 @@
-//! `meshsal saliency [MESH] [-o DIR] [--rank-local N|auto] [--rank-global N|auto] [--eigen 200]
-//! [--scaling …] [--features] [--render] [--html]`: the paper's method end to end.
+//! `meshsal saliency [MESH] [-o DIR] [--method lowrank|lee2005|song2014] [--rank-local N|auto]
+//! [--rank-global N|auto] [--eigen 200] [--scaling …] [--features] [--render] [--html]`: the
+//! paper's method end to end, or one of the baselines it compares with ([`baseline`]).
 //!
 //! Output contract (other tools rely on it): DIR (default `<mesh stem>.saliency/`) holds
 //! `saliency.csv` (`vertex,local,global`, one row per input vertex in file order, raw values),
 //! `local.npy`, `global.npy` (f64, #input vertices), `local.ply`, `global.ply` (the input mesh,
 //! colormap in the vertex colors, the raw value as float property `quality`), with `--features`
 //! `features.npy` (#input vertices by 322: raw f^h then f^l), and `timings.json`.
+//! With `--method lee2005|song2014` the same outputs are named after the method:
+//! `saliency.csv` (`vertex,<method>`), `<method>.npy`, `<method>.ply`, `<method>.png`.
+
+mod baseline;
 
 use super::Ctx;
+use meshsal::baselines::Method;
 use meshsal::descriptor::Scaling;
 use meshsal::io::{self, atomic, csv, npy, ply};
 use meshsal::mesh::clean::{CleanMesh, clean};
@@ -25,13 +31,20 @@ Without MESH it runs on the built-in demo mesh (a sphere with four identical leg
 and three small bumps; 10,242 vertices) and writes demo.saliency/.
 Outputs (DIR): saliency.csv (vertex,local,global), local.npy, global.npy, local.ply, global.ply
 (vertex colors + float property `quality`), timings.json; features.npy with --features;
-local.png, global.png with --render; viewer.html with --html.")]
+local.png, global.png with --render; viewer.html with --html.
+--method lee2005|song2014 runs a baseline of the paper's Fig. 4 instead: saliency.csv
+(vertex,<method>), <method>.npy, <method>.ply, timings.json, <method>.png with --render; the
+rank, eigen, scaling, seed and prune options belong to lowrank and are not used.")]
 pub struct Args {
     /// Mesh file (.obj, .off, .ply, .stl); default: the built-in demo mesh.
     pub mesh: Option<PathBuf>,
     /// Output folder (default: <mesh stem>.saliency/).
     #[arg(short = 'o', long)]
     pub output: Option<PathBuf>,
+    /// Saliency method: lowrank (the paper), lee2005 (Lee, Varshney, Jacobs 2005) or song2014
+    /// (Song, Liu, Martin, Rosin 2014).
+    #[arg(long, default_value = "lowrank")]
+    pub method: Method,
     /// Rank r of the local GoDec (Eq. 5, 7): `auto` (the §5.1 estimate) or an integer.
     #[arg(long, default_value = "auto")]
     pub rank_local: RankChoice,
@@ -129,6 +142,9 @@ pub fn run(args: &Args, ctx: &Ctx) -> Result<()> {
             input.name, st.unreferenced_vertices
         ));
     }
+    if args.method != Method::Lowrank {
+        return baseline::run(args, ctx, &input, &out, t0);
+    }
     let params = Params {
         eigen: args.eigen,
         rank_local: args.rank_local,
@@ -146,23 +162,7 @@ pub fn run(args: &Args, ctx: &Ctx) -> Result<()> {
 
     atomic::create_dir(&out)?;
     let n_in = input.raw.n_vertices();
-    let index: Vec<f64> = (0..n_in).map(|i| i as f64).collect();
-    csv::write_csv(
-        &out.join("saliency.csv"),
-        &["vertex", "local", "global"],
-        &[&index, &local, &global],
-    )?;
-    npy::write_npy_1d(&out.join("local.npy"), &local)?;
-    npy::write_npy_1d(&out.join("global.npy"), &global)?;
-    for (name, v) in [("local", &local), ("global", &global)] {
-        let colors = colormap::map(v, Colormap::Inferno, colormap::value_range(v));
-        ply::write_ply(
-            &out.join(format!("{name}.ply")),
-            &input.raw,
-            Some(&colors),
-            &[("quality", v)],
-        )?;
-    }
+    write_fields(&out, &input, &[("local", &local), ("global", &global)])?;
     if args.features {
         if let Some(f) = sal.features_row_major(cm.mesh.n_vertices()) {
             let w = f.len() / cm.mesh.n_vertices().max(1);
@@ -176,7 +176,7 @@ pub fn run(args: &Args, ctx: &Ctx) -> Result<()> {
         }
     }
     if args.render {
-        render_pictures(&out, &input, &local, &global)?;
+        render_pictures(&out, &input, &[("local", &local), ("global", &global)])?;
     }
     if args.html {
         let fields = viewer_fields(cm, &local, &global);
@@ -197,6 +197,33 @@ pub fn run(args: &Args, ctx: &Ctx) -> Result<()> {
     Ok(())
 }
 
+/// `saliency.csv` (`vertex,<name>…`) and per field `<name>.npy` and `<name>.ply` (the input
+/// mesh, colormap in the vertex colors, the raw value as float property `quality`).
+///
+/// - `fields`  (name, #input vertices values)
+fn write_fields(out: &Path, input: &Input, fields: &[(&str, &[f64])]) -> Result<()> {
+    let n_in = input.raw.n_vertices();
+    let index: Vec<f64> = (0..n_in).map(|i| i as f64).collect();
+    let header: Vec<&str> = std::iter::once("vertex")
+        .chain(fields.iter().map(|f| f.0))
+        .collect();
+    let columns: Vec<&[f64]> = std::iter::once(index.as_slice())
+        .chain(fields.iter().map(|f| f.1))
+        .collect();
+    csv::write_csv(&out.join("saliency.csv"), &header, &columns)?;
+    for &(name, v) in fields {
+        npy::write_npy_1d(&out.join(format!("{name}.npy")), v)?;
+        let colors = colormap::map(v, Colormap::Inferno, colormap::value_range(v));
+        ply::write_ply(
+            &out.join(format!("{name}.ply")),
+            &input.raw,
+            Some(&colors),
+            &[("quality", v)],
+        )?;
+    }
+    Ok(())
+}
+
 /// Local, global and mean curvature per clean vertex, for the viewer.
 fn viewer_fields(cm: &CleanMesh, local: &[f64], global: &[f64]) -> Vec<(&'static str, Vec<f64>)> {
     let l = meshsal::operators::cotan_laplacian(&cm.mesh);
@@ -209,14 +236,15 @@ fn viewer_fields(cm: &CleanMesh, local: &[f64], global: &[f64]) -> Vec<(&'static
     ]
 }
 
-fn render_pictures(out: &Path, input: &Input, local: &[f64], global: &[f64]) -> Result<()> {
+/// One `<name>.png` multi-view sheet per field (#input vertices each).
+fn render_pictures(out: &Path, input: &Input, fields: &[(&str, &[f64])]) -> Result<()> {
     use meshsal::render::camera::View;
     use meshsal::render::raster::{CLAY, RenderOptions};
     use meshsal::render::views::{ScalarField, render_views};
     let cm = &input.clean;
     let views = [View::Front, View::Back, View::Left, View::Right];
     let opts = RenderOptions::square(512);
-    for (name, v) in [("local", local), ("global", global)] {
+    for &(name, v) in fields {
         let vals = cm.to_clean_vertices(v);
         let mut field = ScalarField::new(format!("{name} saliency"), &vals);
         field.cmap = Some(Colormap::Inferno);
