@@ -10,7 +10,8 @@
 //! figures: a panel shows where its field is high, not how it compares in magnitude to another.
 
 use super::Ctx;
-use meshsal::baselines::{Lee2005Params, Method, lee2005};
+use meshsal::baselines::{Lee2005Params, Method, Song2014Params, lee2005_mesh, song2014};
+use meshsal::linalg::par_for_threads;
 use meshsal::mesh::TriMesh;
 use meshsal::mesh::clean::{CleanMesh, clean};
 use meshsal::mesh::generate;
@@ -22,7 +23,7 @@ use meshsal::render::image::WHITE;
 use meshsal::render::raster::{Colors, RenderOptions, Renderer};
 use meshsal::render::sheet::{Panel, Sheet};
 use meshsal::saliency::{MeshSaliency, Params, RankChoice, RankUsed, Subspace, saliency_mesh};
-use meshsal::{Error, Progress, Result, io, operators};
+use meshsal::{Error, Progress, Result, io};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -466,14 +467,15 @@ fn method_saliency(
             Ok(Some((sal.local, cap)))
         }
         Method::Lee2005 => {
-            let l = operators::cotan_laplacian(mesh);
-            let m = operators::mass_voronoi(mesh);
-            let h = operators::mean_curvature(mesh, &l, &m);
-            let r = lee2005(mesh, &h, &Lee2005Params::default(), progress)?;
+            let r = lee2005_mesh(mesh, &Lee2005Params::default(), progress)?;
             Ok(Some((r.saliency, "σ = 2, 3, 4, 5, 6 ε".into())))
         }
-        // Not in the library yet: the panel is left out with a warning (see `compare`).
-        Method::Song2014 => Ok(None),
+        Method::Song2014 => {
+            let sp = Song2014Params::default();
+            let r = song2014(mesh, &sp, par_for_threads(p.threads), progress)?;
+            let k = r.components.iter().map(|c| c.eigenpairs).max().unwrap_or(0);
+            Ok(Some((r.saliency, format!("t = 1…5 ε², {k} eigenpairs"))))
+        }
     }
 }
 
@@ -500,7 +502,7 @@ fn compare(a: &CompareArgs, ctx: &Ctx) -> Result<()> {
                 panels.push(
                     painter
                         .panel(&values)?
-                        .title(method.name())
+                        .title(method.title())
                         .caption(format!("{cap}; {secs:.1} s")),
                 );
             }
