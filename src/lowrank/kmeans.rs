@@ -19,10 +19,16 @@
 //!   of that size and the winner is then refined by Lloyd iterations on all points.
 //! - Fewer distinct points than k: k is reduced to the number of distinct points.
 //!
-//! Invariance: the points are first put in a canonical order (lexicographic by coordinates), and
-//! every step (sampling, sums, GEMM blocks) works in that order, so a permutation of the input
-//! columns gives exactly the same centres, inertia and per-point labels (permuted). Together
-//! with the fixed chunking this also makes the result independent of the thread count.
+//! Invariance: the points are first put in a canonical order, and every step (sampling, sums,
+//! GEMM blocks) works in that order, so a permutation of the input columns gives exactly the
+//! same centres, inertia and per-point labels (permuted). Together with the fixed chunking this
+//! also makes the result independent of the thread count. The order is by a fixed generic
+//! projection `Σ_i w_i x_i` of each point (ties lexicographically), not lexicographic by
+//! coordinates: features of a symmetric shape have many exact ties in single coordinates (the
+//! curvature of mirror vertices), which rounding-level differences (a rotated copy of the mesh:
+//! 3e-11) break at random, reordering dissimilar points and so changing the subsample and every
+//! later random choice — measured: the same seed gave unrelated clusterings of a rotated demo
+//! mesh. A generic projection ties only for (near-)duplicate points, whose order does not matter.
 
 use crate::linalg::{Mat, MatRef, Par, dense};
 use crate::{Error, Result};
@@ -110,9 +116,22 @@ pub fn kmeans(points: MatRef<'_, f64>, params: &KMeansParams, par: Par) -> Resul
             }
         }
     }
-    // Canonical order.
+    // Canonical order: by a fixed generic projection of each point (ties, which only exact or
+    // near-exact duplicates produce, lexicographically). See the module doc for why not plainly
+    // lexicographic.
+    let keys: Vec<f64> = (0..n)
+        .map(|j| {
+            (0..d)
+                .map(|i| points[(i, j)] * order_weight(i))
+                .sum::<f64>()
+        })
+        .collect();
     let mut order: Vec<usize> = (0..n).collect();
     let cmp = |&a: &usize, &b: &usize| -> Ordering {
+        match keys[a].total_cmp(&keys[b]) {
+            Ordering::Equal => {}
+            o => return o,
+        }
         for i in 0..d {
             match points[(i, a)].total_cmp(&points[(i, b)]) {
                 Ordering::Equal => continue,
@@ -194,6 +213,13 @@ pub fn kmeans(points: MatRef<'_, f64>, params: &KMeansParams, par: Par) -> Resul
         iterations: run.iterations,
         best_restart: best,
     })
+}
+
+/// Weight of coordinate `i` in the ordering key: 1 + frac(i·φ) ∈ [1, 2), a fixed generic
+/// direction (no coordinate dominates, no two coordinates weigh the same).
+fn order_weight(i: usize) -> f64 {
+    let phi = 0.618_033_988_749_894_9_f64;
+    1.0 + (i as f64 * phi).fract()
 }
 
 /// Points in a fixed order: column `order[p]` of `x` is point p (or column p without order).

@@ -13,7 +13,10 @@
 //!    matrix (accurate far below √ε, unlike the Gram matrix), rtol = 1e-10 by default.
 //!
 //! Stability: k-means runs 8 restarts and is exactly invariant under a permutation of the
-//! columns (see [`super::kmeans`]), so the estimate does not depend on the vertex order.
+//! columns (see [`super::kmeans`]), so the estimate does not depend on the vertex order; its
+//! canonical order is robust to rounding-level changes of the features, so a rotated, scaled
+//! copy of a mesh gets the same clustering, hence the same rank (`examples/rank_study.rs`).
+//! Different seeds still give different estimates (±1 typically: k-means local optima).
 
 use super::kmeans::{KMeansParams, kmeans};
 use crate::linalg::{MatRef, Par, dense};

@@ -1,0 +1,167 @@
+//! Rank-estimate stability study: `cargo run --release --example rank_study -- [MESH|demo] [seeds]`.
+//! Prints the raw Eq. 9 count per k-means seed for the mesh, a rotated+scaled copy and a
+//! vertex-permuted copy, local and global subspaces (`VARIANTS=orig,rot,perm`). With `DIFF=1`
+//! it instead compares the features and the k-means runs of the mesh and its rotated copy.
+use meshsal::descriptor::{feature_matrix, global_rows, local_rows};
+use meshsal::io::read_clean_mesh;
+use meshsal::linalg::Par;
+use meshsal::lowrank::rank::{RankParams, estimate_rank};
+use meshsal::mesh::generate::demo;
+use meshsal::saliency::{Params, RankChoice, saliency};
+use meshsal::{Progress, TriMesh};
+
+fn transform(mesh: &TriMesh) -> TriMesh {
+    let (a, b, c) = (0.7f64, -1.3f64, 2.1f64);
+    let rx = [
+        [1.0, 0.0, 0.0],
+        [0.0, a.cos(), -a.sin()],
+        [0.0, a.sin(), a.cos()],
+    ];
+    let ry = [
+        [b.cos(), 0.0, b.sin()],
+        [0.0, 1.0, 0.0],
+        [-b.sin(), 0.0, b.cos()],
+    ];
+    let rz = [
+        [c.cos(), -c.sin(), 0.0],
+        [c.sin(), c.cos(), 0.0],
+        [0.0, 0.0, 1.0],
+    ];
+    let mul = |m: [[f64; 3]; 3], p: [f64; 3]| {
+        [0, 1, 2].map(|r| m[r][0] * p[0] + m[r][1] * p[1] + m[r][2] * p[2])
+    };
+    let v = mesh
+        .vertices
+        .iter()
+        .map(|&p| {
+            let q = mul(rz, mul(ry, mul(rx, p)));
+            [37.5 * q[0] + 4.0, 37.5 * q[1] - 120.0, 37.5 * q[2] + 9.5]
+        })
+        .collect();
+    TriMesh::new(v, mesh.faces.clone())
+}
+
+fn permute(mesh: &TriMesh) -> TriMesh {
+    let n = mesh.n_vertices();
+    // new index of old vertex i
+    let perm: Vec<usize> = (0..n).map(|i| (i * 7919 + 13) % n).collect();
+    let mut v = vec![[0.0; 3]; n];
+    for i in 0..n {
+        v[perm[i]] = mesh.vertices[i];
+    }
+    let f = mesh.faces.iter().map(|t| t.map(|i| perm[i])).collect();
+    TriMesh::new(v, f)
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let mesh = match args.get(1).map(|s| s.as_str()) {
+        None | Some("demo") => demo(),
+        Some(p) => read_clean_mesh(std::path::Path::new(p)).unwrap().mesh,
+    };
+    let seeds: u64 = args.get(2).map_or(8, |s| s.parse().unwrap());
+    let variants = std::env::var("VARIANTS").unwrap_or("orig,rot,perm".into());
+    let params = Params {
+        threads: 2,
+        keep_features: true,
+        rank_local: RankChoice::Fixed(1),
+        rank_global: RankChoice::Fixed(1),
+        ..Params::default()
+    };
+    if std::env::var("DIFF").is_ok() {
+        let a = saliency(&mesh, &params, &Progress::hidden())
+            .unwrap()
+            .features
+            .unwrap();
+        let b = saliency(&transform(&mesh), &params, &Progress::hidden())
+            .unwrap()
+            .features
+            .unwrap();
+        let (xa, xb) = (feature_matrix(&a), feature_matrix(&b));
+        let (mut big, mut maxd, mut cols) = (0usize, 0.0f64, std::collections::BTreeSet::new());
+        for j in 0..xa.ncols() {
+            for i in 0..xa.nrows() {
+                let d = (xa[(i, j)] - xb[(i, j)]).abs();
+                maxd = maxd.max(d);
+                if d > 1e-6 {
+                    big += 1;
+                    cols.insert(j);
+                }
+            }
+        }
+        use meshsal::lowrank::kmeans::{KMeansParams, kmeans};
+        let rows = local_rows(&params.shape_context, params.local_contours);
+        let mut la = xa.subrows(rows.start, rows.len()).to_owned();
+        let mut lb = xb.subrows(rows.start, rows.len()).to_owned();
+        params.scaling.apply(la.as_mut());
+        params.scaling.apply(lb.as_mut());
+        for seed in 0..4u64 {
+            let kp = KMeansParams {
+                seed,
+                sample: Some(4096),
+                ..KMeansParams::new(50)
+            };
+            let ra = kmeans(la.as_ref(), &kp, Par::rayon(2)).unwrap();
+            let rb = kmeans(lb.as_ref(), &kp, Par::rayon(2)).unwrap();
+            let same = ra
+                .labels
+                .iter()
+                .zip(&rb.labels)
+                .filter(|(a, b)| a == b)
+                .count();
+            println!(
+                "seed {seed}: inertia {:.10e} vs {:.10e}, best {} vs {}, iters {} vs {}, same labels {same}/{}",
+                ra.inertia,
+                rb.inertia,
+                ra.best_restart,
+                rb.best_restart,
+                ra.iterations,
+                rb.iterations,
+                ra.labels.len()
+            );
+        }
+        println!(
+            "rotated features: max |diff| {maxd:.3e}, entries > 1e-6: {big} of {} in {} columns",
+            xa.nrows() * xa.ncols(),
+            cols.len()
+        );
+        return;
+    }
+    for name in variants.split(',') {
+        let m = match name {
+            "rot" => transform(&mesh),
+            "perm" => permute(&mesh),
+            _ => mesh.clone(),
+        };
+        let s = saliency(&m, &params, &Progress::hidden()).unwrap();
+        let f = s.features.unwrap();
+        let x = feature_matrix(&f);
+        for (sub, rows) in [
+            (
+                "local",
+                local_rows(&params.shape_context, params.local_contours),
+            ),
+            (
+                "global",
+                global_rows(&params.shape_context, params.local_contours),
+            ),
+        ] {
+            let mut xs = x.subrows(rows.start, rows.len()).to_owned();
+            params.scaling.apply(xs.as_mut());
+            let mut counts = vec![];
+            let t = std::time::Instant::now();
+            for seed in 0..seeds {
+                let rp = RankParams {
+                    seed,
+                    ..RankParams::default()
+                };
+                let r = estimate_rank(xs.as_ref(), &rp, Par::rayon(2)).unwrap();
+                counts.push(r.raw);
+            }
+            println!(
+                "{name:5} {sub:6} raw per seed {counts:?}  ({:.2} s/seed)",
+                t.elapsed().as_secs_f64() / seeds as f64
+            );
+        }
+    }
+}
