@@ -171,3 +171,98 @@ fn guided_segment_reads_the_saliency_contract() {
     assert_eq!(st.status.code(), Some(3));
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Without `--saliency DIR`, `segment`, `smooth` and `eval-seg` compute the saliency with the
+/// pipeline: the same result as from a `meshsal saliency` folder of the same mesh; eval-seg's
+/// cache is written on the first run and reused on the second.
+#[test]
+fn computed_saliency_equals_the_saliency_folder() {
+    let Some(shared) = shared_or_skip("computed_saliency_equals_the_saliency_folder") else {
+        return;
+    };
+    let bench = shared.join("data/psb-seg-subset");
+    let mesh = bench.join("off/341.off");
+    let dir = tmp("computed");
+    let run = |args: &[&std::ffi::OsStr]| {
+        let st = meshsal().args(args).output().unwrap();
+        assert!(
+            st.status.success(),
+            "{args:?}: {}",
+            String::from_utf8_lossy(&st.stderr)
+        );
+        String::from_utf8_lossy(&st.stdout).into_owned()
+    };
+    let os = |s: &str| std::ffi::OsString::from(s);
+    let sal = dir.join("sal");
+    run(&[
+        &os("saliency"),
+        &os("-q"),
+        mesh.as_os_str(),
+        &os("-o"),
+        sal.as_os_str(),
+    ]);
+    let (a, b) = (dir.join("a"), dir.join("b"));
+    run(&[
+        &os("segment"),
+        &os("-q"),
+        &os("-k"),
+        &os("4"),
+        &os("--saliency"),
+        sal.as_os_str(),
+        &os("-o"),
+        a.as_os_str(),
+        mesh.as_os_str(),
+    ]);
+    let out = run(&[
+        &os("segment"),
+        &os("-q"),
+        &os("-k"),
+        &os("4"),
+        &os("-o"),
+        b.as_os_str(),
+        mesh.as_os_str(),
+    ]);
+    assert!(out.contains("computed by the pipeline"), "{out}");
+    let read = |p: PathBuf| std::fs::read(p).unwrap();
+    assert_eq!(read(a.join("341.seg")), read(b.join("341.seg")));
+    let (pa, pb) = (dir.join("a.ply"), dir.join("b.ply"));
+    run(&[
+        &os("smooth"),
+        &os("-q"),
+        &os("--saliency"),
+        sal.as_os_str(),
+        &os("-o"),
+        pa.as_os_str(),
+        mesh.as_os_str(),
+    ]);
+    run(&[
+        &os("smooth"),
+        &os("-q"),
+        &os("-o"),
+        pb.as_os_str(),
+        mesh.as_os_str(),
+    ]);
+    assert_eq!(read(pa), read(pb));
+    let cache = dir.join("cache");
+    let args = [
+        &os("eval-seg"),
+        &os("-q"),
+        bench.as_os_str(),
+        &os("--models"),
+        &os("341"),
+        &os("--saliency-cache"),
+        cache.as_os_str(),
+    ];
+    let first = run(&args);
+    assert!(cache.join("341/global.npy").is_file());
+    let second = run(&args);
+    let table = |s: &str| {
+        s.lines()
+            .filter(|l| l.starts_with("| "))
+            .map(String::from)
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(table(&first), table(&second));
+    assert!(first.contains("| saliency-kmeans |"), "{first}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
