@@ -1,5 +1,6 @@
 //! Spectrum stage benchmark: `cargo run --release --example bench_spectrum -- MESH [runs] [threads] [block]`.
-//! Env knobs for experiments: NOLAG, RTOL (or `none`), CTOL, GUARDS.
+//! Env knobs for experiments: BENCH_K (pairs, 200), NOLAG, RTOL (or `none`), CTOL, GUARDS.
+//! `scripts/bench_spectrum_vs_scipy.py` runs it beside scipy `eigsh`.
 use meshsal::Progress;
 use meshsal::linalg::par_for_threads;
 use meshsal::operators::{cotan_laplacian, mass_voronoi};
@@ -12,7 +13,7 @@ fn main() {
     let runs: usize = args.get(2).map_or(3, |s| s.parse().unwrap());
     let threads: usize = args.get(3).map_or(1, |s| s.parse().unwrap());
     let block: usize = args.get(4).map_or(4, |s| s.parse().unwrap());
-    let k = 200;
+    let k: usize = std::env::var("BENCH_K").map_or(200, |s| s.parse().unwrap());
     let mesh = meshsal::io::read_mesh(std::path::Path::new(path)).unwrap();
     let par = par_for_threads(threads);
     let mut opts = EigsOptions {

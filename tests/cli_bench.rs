@@ -19,10 +19,13 @@ fn bench_writes_table_and_json() {
     let mesh = d.join("sphere.ply");
     let s = icosphere(3);
     write_ply(&mesh, &s, None, &[]).unwrap();
+    let small = d.join("small.ply");
+    write_ply(&small, &icosphere(2), None, &[]).unwrap();
     let out_dir = d.join("out");
     let out = Command::new(env!("CARGO_BIN_EXE_meshsal"))
         .args(["--threads", "1", "--quiet", "bench"])
         .arg(&mesh)
+        .arg(&small)
         .args(["--runs", "1", "--eigen", "40", "-o"])
         .arg(&out_dir)
         .output()
@@ -71,7 +74,8 @@ fn bench_writes_table_and_json() {
     assert_eq!(j["threads"], 1);
     assert!(j["gemm_gflops"].as_f64().unwrap() > 0.0);
     let rows = j["rows"].as_array().unwrap();
-    assert_eq!(rows.len(), 1);
+    assert_eq!(rows.len(), 2);
+    assert!(j["scaling_fit"]["exponent"].as_f64().unwrap().is_finite());
     let r = &rows[0];
     assert_eq!(r["n"].as_u64().unwrap() as usize, s.n_vertices());
     let stages: Vec<f64> = ["exp", "dist", "cont", "loc", "glo"]

@@ -12,6 +12,7 @@ use super::Ctx;
 use meshsal::io::{self, atomic};
 use meshsal::linalg::{Mat, matmul, par_for_threads};
 use meshsal::mesh::clean::clean;
+use meshsal::render::plot::{Point, loglog};
 use meshsal::saliency::{Params, saliency_mesh};
 use meshsal::{Error, ErrorKind, Result};
 use serde::{Deserialize, Serialize};
@@ -38,7 +39,8 @@ spectrum, low-frequency model, curvature), Dist (embedding, exact Dmax, distance
 (contours, perimeters, histograms), Loc and Glo (rank estimate + GoDec per subspace), total,
 peak RSS, share of source-by-target tiles the exact prune skipped, and the time the plain
 all-pairs distance GEMM (2·n²·dims flops) would take at the measured GEMM rate.
-Outputs (DIR): bench.md, bench.json.")]
+Outputs (DIR): bench.md, bench.json; with two or more meshes also scaling.png (total time
+against n, log-log, with the fitted exponent).")]
 pub struct Args {
     /// Mesh files (default: the four shared meshes above).
     pub meshes: Vec<PathBuf>,
@@ -437,7 +439,39 @@ pub fn run(args: &Args, ctx: &Ctx) -> Result<()> {
         }
         rows.push(summarize(mesh, runs, rate));
     }
-    let md = markdown(&rows, args, ctx, rate, load);
+    let mut md = markdown(&rows, args, ctx, rate, load);
+    let scaling = if rows.len() >= 2 {
+        let pts: Vec<Point> = rows
+            .iter()
+            .map(|r| Point {
+                x: r.n as f64,
+                y: r.total,
+                label: r
+                    .mesh
+                    .rsplit_once('.')
+                    .map_or(r.mesh.as_str(), |x| x.0)
+                    .to_string(),
+            })
+            .collect();
+        let (img, fit) = loglog(
+            &pts,
+            "meshsal saliency: total time against n",
+            "vertices n",
+            "seconds",
+            (720, 520),
+        )?;
+        atomic::create_dir(&args.output)?;
+        img.write_png(&args.output.join("scaling.png"))?;
+        md += &format!(
+            "\nFitted total ≈ {:.3e} · n^{:.2} s over these {} meshes (least squares in log-log;              scaling.png).\n",
+            fit.coefficient,
+            fit.exponent,
+            rows.len()
+        );
+        Some(json!({"exponent": fit.exponent, "coefficient": fit.coefficient}))
+    } else {
+        None
+    };
     let doc = json!({
         "runs": args.runs,
         "threads": ctx.threads,
@@ -445,6 +479,7 @@ pub fn run(args: &Args, ctx: &Ctx) -> Result<()> {
         "prune": !args.no_prune,
         "gemm_gflops": rate * 1e-9,
         "load_average": load,
+        "scaling_fit": scaling,
         "rows": rows,
         "paper": PAPER.iter().map(|(m, n, t)| json!({
             "mesh": m, "n": n, "exp": t[0], "dist": t[1], "cont": t[2], "loc": t[3],

@@ -5,6 +5,7 @@
 //! - [`raster`]: the z-buffer rasterizer with smooth shading and supersampling.
 //! - [`image`]: RGBA images, compositing, PNG.
 //! - [`font`]: anti-aliased bitmap text; [`colorbar`]: legends; [`sheet`]: multi-panel figures.
+//! - [`plot`]: log-log scatter plots with a fitted power law.
 //! - [`html`]: the self-contained WebGL / canvas viewer page.
 //! - [`views`]: multi-view sheets of one mesh with a colorbar; [`scalar`]: `FILE.npy` /
 //!   `FILE.csv:COLUMN` scalars.
@@ -15,6 +16,7 @@ pub mod colormap;
 pub mod font;
 pub mod html;
 pub mod image;
+pub mod plot;
 pub mod raster;
 pub mod scalar;
 pub mod sheet;
