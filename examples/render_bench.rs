@@ -2,8 +2,8 @@
 //!
 //! `cargo run --release --example render_bench [-- --size 1024 --runs 3 --supersample 3]`
 //!
-//! Meshes: `icosphere(8)` (1.31M faces) always; with `../shared`, `armadillo.obj` Loop-subdivided
-//! once (346k faces) and twice (1.38M faces). Each case: `Renderer::new` (vertex normals) plus
+//! Meshes: a rippled torus of exactly 500,000 faces and `icosphere(8)` (1.31M faces) always; with
+//! `../shared`, `armadillo.obj` Loop-subdivided once (346k faces) and twice (1.38M faces). Each case: `Renderer::new` (vertex normals) plus
 //! one front-view render, median of `--runs` runs; PNG encoding timed separately.
 
 use meshsal::TriMesh;
@@ -20,6 +20,31 @@ fn cpu_seconds() -> Option<f64> {
     let f: Vec<&str> = rest.split_whitespace().collect();
     let ticks: f64 = f.get(11)?.parse::<f64>().ok()? + f.get(12)?.parse::<f64>().ok()?;
     Some(ticks / 100.0) // USER_HZ is 100 on Linux
+}
+
+/// A torus (radii 1 and 0.35) on a 500 × 500 grid of quads — 500,000 triangles — with a ripple
+/// of the tube radius, so that shading varies everywhere.
+fn rippled_torus(nu: usize, nv: usize) -> TriMesh {
+    let tau = std::f64::consts::TAU;
+    let mut v = Vec::with_capacity(nu * nv);
+    for i in 0..nu {
+        let u = tau * i as f64 / nu as f64;
+        for j in 0..nv {
+            let w = tau * j as f64 / nv as f64;
+            let r = 0.35 * (1.0 + 0.08 * (7.0 * u).sin() * (5.0 * w).cos());
+            let c = 1.0 + r * w.cos();
+            v.push([c * u.cos(), r * w.sin(), c * u.sin()]);
+        }
+    }
+    let id = |i: usize, j: usize| (i % nu) * nv + (j % nv);
+    let mut f = Vec::with_capacity(2 * nu * nv);
+    for i in 0..nu {
+        for j in 0..nv {
+            f.push([id(i, j), id(i, j + 1), id(i + 1, j)]);
+            f.push([id(i + 1, j), id(i, j + 1), id(i + 1, j + 1)]);
+        }
+    }
+    TriMesh::new(v, f)
 }
 
 fn median(mut v: Vec<f64>) -> f64 {
@@ -49,6 +74,7 @@ fn main() {
     } else {
         eprintln!("../shared not found: benchmarking the icosphere only");
     }
+    cases.push(("rippled torus 500×500".into(), rippled_torus(500, 500)));
     cases.push(("icosphere(8)".into(), icosphere(8)));
     let opts = RenderOptions {
         supersample: ss,

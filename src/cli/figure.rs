@@ -94,12 +94,12 @@ pub struct RanksArgs {
 #[derive(clap::Args, Debug)]
 #[command(after_help = "\
 --views and --up take one value for every mesh or a comma-separated list with one value per
-mesh, e.g. --up y,y,z for a horse.ply modelled with +z up (orbit views cannot be listed).")]
+mesh, e.g. --up y,y,z for a horse.ply modelled with +z up, --views front,orbit:30,20,right.")]
 pub struct GalleryArgs {
     /// Mesh files (.obj, .off, .ply, .stl), one column each.
     #[arg(required = true)]
     pub meshes: Vec<PathBuf>,
-    /// The view of each mesh: front, back, left, right, top, bottom.
+    /// The view of each mesh: front, back, left, right, top, bottom or orbit:AZ,EL.
     #[arg(long, default_value = "front")]
     pub views: String,
     /// The up axis of each mesh: y, -y, z, -z, x, -x.
@@ -402,7 +402,16 @@ fn gallery(a: &GalleryArgs, ctx: &Ctx) -> Result<()> {
     let t0 = Instant::now();
     check_common(&a.common)?;
     let k = a.meshes.len();
-    let views = per_mesh(&a.views, k, "--views", one_view)?;
+    let views = match parse_views(&a.views)? {
+        v if v.len() == 1 => vec![v[0]; k],
+        v if v.len() == k => v,
+        v => {
+            return Err(Error::usage(format!(
+                "--views has {} views for {k} meshes (give one, or one per mesh)",
+                v.len()
+            )));
+        }
+    };
     let ups = per_mesh(&a.up, k, "--up", |s| s.parse::<Up>())?;
     let p = params(&a.common, ctx);
     let (mut local, mut global) = (Vec::with_capacity(k), Vec::with_capacity(k));
