@@ -245,7 +245,7 @@ fn gallery_has_a_column_per_mesh_and_checks_its_per_mesh_options() {
 }
 
 #[test]
-fn compare_figure_shows_each_available_method() {
+fn compare_figure_shows_each_method() {
     let dir = tmp("compare");
     let mesh = small_mesh(&dir);
     let out = dir.join("compare.png");
@@ -265,13 +265,8 @@ fn compare_figure_shows_each_available_method() {
     let img = read(&out);
     let grid = panels(&img, TEXT);
     assert_eq!(grid.len(), 1, "one row");
-    // Every method of the enum is drawn, or named in a warning when it is not in this build.
-    let missing = Method::ALL
-        .iter()
-        .filter(|m| err.contains(&format!("warning: {}:", m.name())))
-        .count();
-    assert!(grid[0].len() >= 2, "lowrank and lee2005 at least");
-    assert_eq!(grid[0].len() + missing, Method::ALL.len(), "{err}");
+    // Every method of the enum is drawn, in its own panel.
+    assert_eq!(grid[0].len(), Method::ALL.len(), "{err}");
     assert_panels_differ(&img, &grid);
 }
 

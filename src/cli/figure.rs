@@ -468,22 +468,22 @@ fn method_saliency(
     mesh: &TriMesh,
     p: &Params,
     progress: &Progress,
-) -> Result<Option<(Vec<f64>, String)>> {
+) -> Result<(Vec<f64>, String)> {
     match method {
         Method::Lowrank => {
             let sal = saliency_mesh(mesh, p, progress)?;
             let cap = format!("local, {}", rank_caption(main_rank(&sal, Subspace::Local)?));
-            Ok(Some((sal.local, cap)))
+            Ok((sal.local, cap))
         }
         Method::Lee2005 => {
             let r = lee2005_mesh(mesh, &Lee2005Params::default(), progress)?;
-            Ok(Some((r.saliency, "σ = 2, 3, 4, 5, 6 ε".into())))
+            Ok((r.saliency, "σ = 2, 3, 4, 5, 6 ε".into()))
         }
         Method::Song2014 => {
             let sp = Song2014Params::default();
             let r = song2014(mesh, &sp, par_for_threads(p.threads), progress)?;
             let k = r.components.iter().map(|c| c.eigenpairs).max().unwrap_or(0);
-            Ok(Some((r.saliency, format!("t = 1…5 ε², {k} eigenpairs"))))
+            Ok((r.saliency, format!("t = 1-5 ε², {k} eigenpairs")))
         }
     }
 }
@@ -505,21 +505,14 @@ fn compare(a: &CompareArgs, ctx: &Ctx) -> Result<()> {
     let mut panels = Vec::new();
     for method in Method::ALL {
         let t = Instant::now();
-        match method_saliency(method, mesh, &p, &ctx.progress)? {
-            Some((values, cap)) => {
-                let secs = t.elapsed().as_secs_f64();
-                panels.push(
-                    painter
-                        .panel(&values)?
-                        .title(method.title())
-                        .caption(format!("{cap}; {secs:.1} s")),
-                );
-            }
-            None => ctx.progress.warn(format!(
-                "{}: not available in this build; left out of the figure",
-                method.name()
-            )),
-        }
+        let (values, cap) = method_saliency(method, mesh, &p, &ctx.progress)?;
+        let secs = t.elapsed().as_secs_f64();
+        panels.push(
+            painter
+                .panel(&values)?
+                .title(method.title())
+                .caption(format!("{cap}; {secs:.1} s")),
+        );
     }
     let title = a
         .common
