@@ -95,12 +95,12 @@ pub struct RanksArgs {
 #[derive(clap::Args, Debug)]
 #[command(after_help = "\
 --views and --up take one value for every mesh or a comma-separated list with one value per
-mesh, e.g. --up y,y,z for a horse.ply modelled with +z up (orbit views cannot be listed).")]
+mesh, e.g. --up y,y,z for a horse.ply modelled with +z up, --views front,orbit:30,20,right.")]
 pub struct GalleryArgs {
     /// Mesh files (.obj, .off, .ply, .stl), one column each.
     #[arg(required = true)]
     pub meshes: Vec<PathBuf>,
-    /// The view of each mesh: front, back, left, right, top, bottom.
+    /// The view of each mesh: front, back, left, right, top, bottom or orbit:AZ,EL.
     #[arg(long, default_value = "front")]
     pub views: String,
     /// The up axis of each mesh: y, -y, z, -z, x, -x.
@@ -403,7 +403,16 @@ fn gallery(a: &GalleryArgs, ctx: &Ctx) -> Result<()> {
     let t0 = Instant::now();
     check_common(&a.common)?;
     let k = a.meshes.len();
-    let views = per_mesh(&a.views, k, "--views", one_view)?;
+    let views = match parse_views(&a.views)? {
+        v if v.len() == 1 => vec![v[0]; k],
+        v if v.len() == k => v,
+        v => {
+            return Err(Error::usage(format!(
+                "--views has {} views for {k} meshes (give one, or one per mesh)",
+                v.len()
+            )));
+        }
+    };
     let ups = per_mesh(&a.up, k, "--up", |s| s.parse::<Up>())?;
     let p = params(&a.common, ctx);
     let (mut local, mut global) = (Vec::with_capacity(k), Vec::with_capacity(k));
@@ -459,22 +468,22 @@ fn method_saliency(
     mesh: &TriMesh,
     p: &Params,
     progress: &Progress,
-) -> Result<Option<(Vec<f64>, String)>> {
+) -> Result<(Vec<f64>, String)> {
     match method {
         Method::Lowrank => {
             let sal = saliency_mesh(mesh, p, progress)?;
             let cap = format!("local, {}", rank_caption(main_rank(&sal, Subspace::Local)?));
-            Ok(Some((sal.local, cap)))
+            Ok((sal.local, cap))
         }
         Method::Lee2005 => {
             let r = lee2005_mesh(mesh, &Lee2005Params::default(), progress)?;
-            Ok(Some((r.saliency, "σ = 2, 3, 4, 5, 6 ε".into())))
+            Ok((r.saliency, "σ = 2, 3, 4, 5, 6 ε".into()))
         }
         Method::Song2014 => {
             let sp = Song2014Params::default();
             let r = song2014(mesh, &sp, par_for_threads(p.threads), progress)?;
             let k = r.components.iter().map(|c| c.eigenpairs).max().unwrap_or(0);
-            Ok(Some((r.saliency, format!("t = 1…5 ε², {k} eigenpairs"))))
+            Ok((r.saliency, format!("t = 1-5 ε², {k} eigenpairs")))
         }
     }
 }
@@ -496,21 +505,14 @@ fn compare(a: &CompareArgs, ctx: &Ctx) -> Result<()> {
     let mut panels = Vec::new();
     for method in Method::ALL {
         let t = Instant::now();
-        match method_saliency(method, mesh, &p, &ctx.progress)? {
-            Some((values, cap)) => {
-                let secs = t.elapsed().as_secs_f64();
-                panels.push(
-                    painter
-                        .panel(&values)?
-                        .title(method.title())
-                        .caption(format!("{cap}; {secs:.1} s")),
-                );
-            }
-            None => ctx.progress.warn(format!(
-                "{}: not available in this build; left out of the figure",
-                method.name()
-            )),
-        }
+        let (values, cap) = method_saliency(method, mesh, &p, &ctx.progress)?;
+        let secs = t.elapsed().as_secs_f64();
+        panels.push(
+            painter
+                .panel(&values)?
+                .title(method.title())
+                .caption(format!("{cap}; {secs:.1} s")),
+        );
     }
     let title = a
         .common
