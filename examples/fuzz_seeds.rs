@@ -9,7 +9,9 @@
 use meshsal::io::csv::write_csv;
 use meshsal::io::npy::{write_npy_1d, write_npy_2d};
 use meshsal::io::ply::write_ply;
-use meshsal::testdata::corpus::{bad_inputs, handled_inputs, obj_text, off_text, sphere};
+use meshsal::testdata::corpus::{
+    bad_inputs, handled_inputs, npy_found_by_fuzzing, obj_text, off_text, sphere,
+};
 use std::fs;
 use std::path::{Path, PathBuf};
 
@@ -156,6 +158,9 @@ fn main() {
     put(&dir("npy"), "vector-f8.npy", &fs::read(&p).expect("read"));
     write_npy_2d(&p, 3, 2, &[1.0, 2.0, 3.0, 4.0, 5.0, 6.0]).expect("npy");
     put(&dir("npy"), "matrix-f8.npy", &fs::read(&p).expect("read"));
+    for (i, (bytes, _)) in npy_found_by_fuzzing().into_iter().enumerate() {
+        put(&dir("npy"), &format!("found-{i}.npy"), &bytes);
+    }
     let f4: Vec<u8> = [1.5f32, -2.0, 3.25]
         .iter()
         .flat_map(|x| x.to_le_bytes())

@@ -89,6 +89,19 @@ impl Error {
     pub fn exit_code(&self) -> i32 {
         self.kind.exit_code()
     }
+    /// The same error with `name` (the input file) first, `"<name>: <problem>"`, for a library
+    /// error about the data read from that file (kinds Input, Numerical, Resource); other kinds
+    /// and messages that already start with `name` are returned unchanged.
+    pub fn naming(self, name: &str) -> Self {
+        let about_data = matches!(
+            self.kind,
+            ErrorKind::Input | ErrorKind::Numerical | ErrorKind::Resource
+        );
+        if !about_data || self.message.starts_with(name) {
+            return self;
+        }
+        Error::new(self.kind, format!("{name}: {}", self.message))
+    }
 }
 
 impl fmt::Display for Error {

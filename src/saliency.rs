@@ -123,6 +123,73 @@ impl Default for Params {
 /// Smallest component the method runs on; smaller ones get saliency 0 and a warning.
 pub const MIN_COMPONENT_VERTICES: usize = 20;
 
+/// Components with more vertices than this start with an estimate of their time and memory
+/// ([`estimate_cost`]) on the progress output, before the spectrum and the O(n²) stream.
+pub const ESTIMATE_ABOVE_VERTICES: usize = 50_000;
+
+/// What [`saliency`] is expected to cost on one component (see [`estimate_cost`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CostEstimate {
+    /// CPU seconds, all threads together, on an otherwise idle core of the reference machine.
+    pub cpu_seconds: f64,
+    /// Wall seconds with the given threads on otherwise idle cores.
+    pub wall_seconds: f64,
+    /// Peak resident memory in bytes.
+    pub peak_bytes: f64,
+}
+
+impl CostEstimate {
+    /// One line for stderr: `"about 9 min (16 CPU-min) and 2.1 GB of memory"`.
+    pub fn describe(&self) -> String {
+        fn dur(s: f64) -> String {
+            if s < 120.0 {
+                format!("{s:.0} s")
+            } else if s < 7200.0 {
+                format!("{:.0} min", s / 60.0)
+            } else {
+                format!("{:.1} h", s / 3600.0)
+            }
+        }
+        format!(
+            "about {} ({} CPU) and {:.1} GB of memory",
+            dur(self.wall_seconds),
+            dur(self.cpu_seconds),
+            self.peak_bytes / 1e9
+        )
+    }
+}
+
+/// The cost model behind [`estimate_cost`], fitted exactly through two measurements of
+/// `meshsal saliency --threads 2` (m = 200) on the 2-vCPU reference machine, release build, CPU
+/// seconds (user + system) and peak RSS from `/usr/bin/time -v`: dinosaur (14,000 vertices)
+/// 13.5 CPU-s, 228 MiB; armadillo (43,243) 53.6 CPU-s, 599 MiB (README, "Large meshes").
+/// CPU seconds = `CPU_N2`·n²·(½ + ½·m/200) + `CPU_N`·n (the O(n²) stream's distance GEMM
+/// scales with m, its contour kernel does not); peak bytes = `MEM_BASE` + n·(`MEM_N` + 16·m)
+/// (Φ and the biharmonic embedding hold n·m values each; the rest is the 322 features per
+/// vertex, the feature matrix, its subspace copies and GoDec's iterates).
+const CPU_N2: f64 = 9.40e-9;
+const CPU_N: f64 = 8.33e-4;
+const MEM_BASE: f64 = 53.0e6;
+const MEM_N: f64 = 10_092.0;
+/// Speed-up of each thread after the first (the stream is memory-latency bound: 1.4–1.8× on
+/// two threads that own whole source blocks, DESIGN.md §3).
+const THREAD_GAIN: f64 = 0.6;
+
+/// Estimated time and memory of [`saliency`] on one component of `n` vertices with `m`
+/// eigenpairs and `threads` threads (a simple fitted model, good to a factor of about 1.5 on
+/// smooth meshes; detail-rich meshes skip fewer distance tiles and take longer).
+pub fn estimate_cost(n: usize, m: usize, threads: usize) -> CostEstimate {
+    let (nf, mf) = (n as f64, m as f64);
+    let cpu = CPU_N2 * nf * nf * (0.5 + 0.5 * mf / 200.0) + CPU_N * nf;
+    let cores = std::thread::available_parallelism().map_or(1, |c| c.get());
+    let t = threads.clamp(1, cores.max(1)) as f64;
+    CostEstimate {
+        cpu_seconds: cpu,
+        wall_seconds: cpu / (1.0 + THREAD_GAIN * (t - 1.0)),
+        peak_bytes: MEM_BASE + nf * (MEM_N + 16.0 * mf),
+    }
+}
+
 /// Seconds per stage, as the columns of the paper's Table 1 (plus the total).
 #[derive(Clone, Copy, Debug, Default, Serialize)]
 pub struct StageTimes {
@@ -208,6 +275,20 @@ pub fn saliency(mesh: &TriMesh, params: &Params, progress: &Progress) -> Result<
     if params.eigen < 3 {
         return Err(Error::usage("--eigen must be at least 3"));
     }
+    let k = params.eigen.min(n - 1);
+    if k < params.eigen {
+        progress.warn(format!(
+            "a component with {n} vertices: eigenpairs m clamped from {} to {k} (at most #V − 1)",
+            params.eigen
+        ));
+    }
+    if n > ESTIMATE_ABOVE_VERTICES {
+        progress.info(format!(
+            "{n} vertices: expect {} for this component (the distance and contour stream is \
+             O(n²))",
+            estimate_cost(n, k, params.threads).describe()
+        ));
+    }
     let par = par_for_threads(params.threads);
     let t_all = Instant::now();
     let mut times = StageTimes::default();
@@ -223,7 +304,6 @@ pub fn saliency(mesh: &TriMesh, params: &Params, progress: &Progress) -> Result<
             mass[i]
         )));
     }
-    let k = params.eigen.min(n - 1);
     let spec = EigenSolver::new(par).eigs(&l, &mass, k, progress)?;
     let low = lowfreq(&spec, &mass, &mesh.vertices);
     let h_high = operators::mean_curvature(mesh, &l, &mass);
@@ -235,6 +315,7 @@ pub fn saliency(mesh: &TriMesh, params: &Params, progress: &Progress) -> Result<
     times.exp = t.elapsed().as_secs_f64();
 
     // Dist (embedding + Dmax) …
+    crate::cancel::check()?;
     let t = Instant::now();
     let emb = Embedding::new(&spec.values, spec.vectors.as_ref())?;
     let dmax = emb.dmax(par);
@@ -281,6 +362,7 @@ pub fn saliency(mesh: &TriMesh, params: &Params, progress: &Progress) -> Result<
     drop(xl);
     times.loc = t.elapsed().as_secs_f64();
 
+    crate::cancel::check()?;
     let t = Instant::now();
     let mut xg = x.subrows(rows_g.start, rows_g.len()).to_owned();
     drop(x);
@@ -548,4 +630,38 @@ pub fn top_overlap(a: &[f64], b: &[f64], frac: f64) -> f64 {
     };
     let (ta, tb) = (top(a), top(b));
     (0..n).filter(|&i| ta[i] && tb[i]).count() as f64 / k as f64
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The model goes through its two measurements (dinosaur, armadillo: CPU seconds and peak
+    /// RSS with m = 200) and grows quadratically in time, linearly in memory.
+    #[test]
+    fn cost_model_reproduces_its_measurements() {
+        for (n, cpu, mib) in [(14_000, 13.50, 228.0), (43_243, 53.59, 598.7)] {
+            let e = estimate_cost(n, 200, 1);
+            assert!((e.cpu_seconds / cpu - 1.0).abs() < 0.01, "{n}: {e:?}");
+            assert!(
+                (e.peak_bytes / (mib * 1048576.0) - 1.0).abs() < 0.01,
+                "{n}: {e:?}"
+            );
+            assert_eq!(e.wall_seconds, e.cpu_seconds, "one thread");
+        }
+        let (a, b) = (
+            estimate_cost(100_000, 200, 1),
+            estimate_cost(200_000, 200, 1),
+        );
+        let ratio = b.cpu_seconds / a.cpu_seconds;
+        assert!(ratio > 2.5 && ratio < 4.0, "{ratio}");
+        assert!(estimate_cost(100_000, 50, 1).peak_bytes < a.peak_bytes);
+        assert!(estimate_cost(100_000, 200, 2).wall_seconds <= a.wall_seconds);
+        let big = estimate_cost(2_000_000, 200, 1);
+        assert!(
+            big.cpu_seconds > 3600.0 * 8.0 && big.peak_bytes > 20e9,
+            "{big:?}"
+        );
+        assert!(big.describe().contains(" h (") && big.describe().contains("GB"));
+    }
 }

@@ -105,6 +105,8 @@ fn usage_input_resource_and_output_errors() {
         &["info", "s.obj"][..],
         &["render", "s.obj"],
         &["segment", "s.obj", "-k", "2", "--no-saliency"],
+        &["saliency", "s.obj"],
+        &["spectrum", "s.obj"],
     ] {
         let mut args = vec!["--max-vertices", "10"];
         args.extend_from_slice(cmd);

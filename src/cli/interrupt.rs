@@ -4,7 +4,9 @@
 //! The first signal sets the library's cancellation flag ([`meshsal::cancel`]); the running
 //! stage returns `interrupted` at its next block or iteration boundary and [`finish`] reports
 //! it. If the process is still running [`GRACE`] later (a stage without checks), or on a second
-//! signal, the handler removes the temporary files itself and exits.
+//! signal, the handler removes the temporary files itself and exits. Either way the outputs the
+//! command had already completed, and the folders it created, are removed too: an interrupted
+//! run leaves nothing ([`meshsal::io::atomic::discard_outputs`]).
 
 use meshsal::cancel;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -42,7 +44,7 @@ fn announce(sig: i32) {
 /// Removes the temporaries and exits now (deadline passed, or a second signal).
 fn force_exit(sig: i32) -> ! {
     announce(sig);
-    meshsal::io::atomic::remove_temporaries_and_exit(exit_code(sig))
+    meshsal::io::atomic::discard_outputs_and_exit(exit_code(sig))
 }
 
 /// Installs the handler thread. Without it (non-Unix) signals keep their default action.
@@ -68,11 +70,11 @@ pub fn install() {
     }
 }
 
-/// After the command returned: if a signal arrived, remove what is left of the temporaries,
-/// announce it and give its exit code (whatever the command returned).
+/// After the command returned: if a signal arrived, remove the temporaries and every output the
+/// command had completed (and the folders it created), announce it and give its exit code (whatever the command returned).
 pub fn finish() -> Option<i32> {
     let sig = cancel::signal()?;
-    meshsal::io::atomic::remove_temporaries();
+    meshsal::io::atomic::discard_outputs();
     announce(sig);
     Some(exit_code(sig))
 }

@@ -11,6 +11,7 @@ use super::Ctx;
 use meshsal::descriptor::Scaling;
 use meshsal::io::{self, atomic, csv, npy, ply};
 use meshsal::mesh::clean::{CleanMesh, clean};
+use meshsal::mesh::topology::EdgeTopology;
 use meshsal::mesh::{TriMesh, generate};
 use meshsal::render::colormap::{self, Colormap};
 use meshsal::saliency::{MeshSaliency, Params, RankChoice, saliency_mesh};
@@ -78,6 +79,7 @@ fn load(args: &Args, ctx: &Ctx) -> Result<Input> {
             if clean.mesh.n_faces() == 0 {
                 return Err(Error::input(p, "no usable faces (all degenerate or none)"));
             }
+            ctx.read.check_clean(p, clean.mesh.n_vertices())?;
             let stem = p
                 .file_stem()
                 .map(|s| s.to_string_lossy().into_owned())
@@ -129,6 +131,14 @@ pub fn run(args: &Args, ctx: &Ctx) -> Result<()> {
             input.name, st.unreferenced_vertices
         ));
     }
+    let nonmanifold = EdgeTopology::new(&cm.mesh).nonmanifold_edges().len();
+    if nonmanifold > 0 {
+        ctx.progress.warn(format!(
+            "{}: {nonmanifold} non-manifold edges (three or more faces on an edge); processed \
+             as they are (the cotan Laplacian sums over every face)",
+            input.name
+        ));
+    }
     let params = Params {
         eigen: args.eigen,
         rank_local: args.rank_local,
@@ -140,7 +150,7 @@ pub fn run(args: &Args, ctx: &Ctx) -> Result<()> {
         keep_features: args.features,
         ..Params::default()
     };
-    let sal = saliency_mesh(&cm.mesh, &params, &ctx.progress)?;
+    let sal = saliency_mesh(&cm.mesh, &params, &ctx.progress).map_err(|e| e.naming(&input.name))?;
     let local = cm.to_input_vertices(&sal.local, 0.0);
     let global = cm.to_input_vertices(&sal.global, 0.0);
 

@@ -77,6 +77,7 @@ pub fn run(args: &Args, ctx: &Ctx) -> Result<()> {
     if c.mesh.n_faces() == 0 {
         return Err(Error::input(&args.mesh, "no usable faces"));
     }
+    ctx.read.check_clean(&args.mesh, c.mesh.n_vertices())?;
     if c.stats.unreferenced_vertices > 0 {
         ctx.progress.warn(format!(
             "{} unreferenced vertices: their eigenvector rows are 0",

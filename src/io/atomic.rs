@@ -1,4 +1,8 @@
 //! Atomic file output: write to `<dir>/.<name>.tmp-<pid>`, flush, then rename over `<name>`.
+//!
+//! The process also remembers what it completed (files renamed into place, folders it created),
+//! so an interrupted command can take back its whole set of outputs ([`discard_outputs`]): after
+//! a SIGINT nothing of the run is left, neither a temporary nor the first files of a set.
 
 use crate::error::{Error, Result};
 use std::fs::{self, File};
@@ -14,6 +18,23 @@ static PENDING: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
 
 fn pending() -> std::sync::MutexGuard<'static, Vec<PathBuf>> {
     PENDING.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+/// What this process completed: files renamed into place and folders it created (in order).
+struct Completed {
+    files: Vec<PathBuf>,
+    dirs: Vec<PathBuf>,
+}
+
+/// Completed outputs, removed by [`discard_outputs`]. A file is renamed into place and
+/// recorded under this lock, so once [`discard_outputs`] holds it every completed file is known.
+static COMPLETED: Mutex<Completed> = Mutex::new(Completed {
+    files: Vec::new(),
+    dirs: Vec::new(),
+});
+
+fn completed() -> std::sync::MutexGuard<'static, Completed> {
+    COMPLETED.lock().unwrap_or_else(|e| e.into_inner())
 }
 
 fn temp_path(path: &Path) -> PathBuf {
@@ -52,8 +73,11 @@ where
         w.flush().map_err(io)?;
         let file = w.into_inner().map_err(|e| io(e.into_error()))?;
         file.sync_all().map_err(io)?;
+        let mut done = completed();
         crate::cancel::check()?;
-        fs::rename(&tmp, path).map_err(io)
+        fs::rename(&tmp, path).map_err(io)?;
+        done.files.push(path.to_path_buf());
+        Ok(())
     })();
     pending().retain(|p| p != &tmp);
     if result.is_err() {
@@ -80,20 +104,53 @@ pub fn remove_temporaries() {
     }
 }
 
-/// For an exit that does not wait for the writers (the interrupt handler's deadline): removes
-/// every temporary, then exits the process with `code` while holding the registry, so no
-/// writer can create a new temporary in between.
-pub fn remove_temporaries_and_exit(code: i32) -> ! {
+/// Removes every output of this process: the temporaries being written, the files completed
+/// so far and the folders [`create_dir`] created (when empty). For an interrupted command, so it
+/// leaves none of its outputs; a file that replaced an older one is removed too (the older
+/// content was already gone). Does not wait for a writer that holds a registry at this instant
+/// (then that registry is left alone).
+pub fn discard_outputs() {
+    remove_temporaries();
+    if let Ok(mut done) = COMPLETED.try_lock() {
+        remove_completed(&mut done);
+    }
+}
+
+fn remove_completed(done: &mut Completed) {
+    for f in done.files.drain(..) {
+        let _ = fs::remove_file(f);
+    }
+    for d in done.dirs.drain(..).rev() {
+        let _ = fs::remove_dir(d);
+    }
+}
+
+/// [`discard_outputs`] that waits for the registries, then exits the process with `code` while
+/// holding them, so no writer can create a temporary or complete a file in between (the
+/// interrupt handler's deadline).
+pub fn discard_outputs_and_exit(code: i32) -> ! {
     let mut p = pending();
     for t in p.drain(..) {
         let _ = fs::remove_file(t);
     }
+    let mut done = completed();
+    remove_completed(&mut done);
     std::process::exit(code)
 }
 
-/// Creates the output folder `dir` (and its parents) if missing.
+/// Creates the output folder `dir` (and its parents) if missing, remembering the folders it
+/// created for [`discard_outputs`].
 pub fn create_dir(dir: &Path) -> Result<()> {
-    fs::create_dir_all(dir).map_err(|e| Error::output(dir, e))
+    crate::cancel::check()?;
+    let missing: Vec<PathBuf> = dir
+        .ancestors()
+        .take_while(|a| !a.as_os_str().is_empty() && !a.exists())
+        .map(Path::to_path_buf)
+        .collect();
+    let mut done = completed();
+    fs::create_dir_all(dir).map_err(|e| Error::output(dir, e))?;
+    done.dirs.extend(missing.into_iter().rev());
+    Ok(())
 }
 
 #[cfg(test)]

@@ -122,7 +122,11 @@ pub fn parse_npy(data: &[u8]) -> std::result::Result<(Vec<usize>, Vec<f64>), Str
                 .map_err(|_| format!("invalid npy dimension '{d}'"))?,
         );
     }
-    let (order, code) = descr.split_at(descr.len().min(1));
+    // split after the first byte only where that is a character boundary (a non-ASCII first
+    // character is no byte-order mark: unsupported, not a panic; found by fuzzing)
+    let Some((order, code)) = descr.split_at_checked(descr.len().min(1)) else {
+        return Err(format!("unsupported npy descr '{descr}'"));
+    };
     let big = match order {
         "<" | "|" | "=" => false,
         ">" => true,
@@ -132,7 +136,7 @@ pub fn parse_npy(data: &[u8]) -> std::result::Result<(Vec<usize>, Vec<f64>), Str
         "f8" => Dtype::F8,
         "f4" => Dtype::F4,
         "b1" | "?" => Dtype::Bool,
-        c if c.len() == 2 && matches!(&c[1..], "1" | "2" | "4" | "8") => {
+        c if c.len() == 2 && matches!(c.get(1..), Some("1" | "2" | "4" | "8")) => {
             let size = c[1..].parse::<usize>().unwrap_or(8);
             match &c[..1] {
                 "i" => Dtype::I(size),
@@ -251,5 +255,14 @@ mod tests {
         let mut h = header(&[1 << 40]);
         h.extend_from_slice(&[0; 16]);
         assert!(parse_npy(&h).unwrap_err().contains("truncated"));
+    }
+
+    /// Inputs the npy fuzz target found: an error, not a panic.
+    #[test]
+    fn fuzz_findings_are_errors() {
+        for (bytes, piece) in crate::testdata::corpus::npy_found_by_fuzzing() {
+            let e = parse_npy(&bytes).unwrap_err();
+            assert!(e.contains(piece), "{e}");
+        }
     }
 }

@@ -39,7 +39,10 @@ pub(crate) fn estimated_vertices(data: &[u8]) -> u64 {
             .count() as u64;
         vertex_lines / 3
     } else {
-        binary_count(data).unwrap_or(0)
+        // no more triangles than the file holds: a header count beyond the size is a broken
+        // (or misnamed) file for the parser to report, not a resource limit
+        let room = (data.len() as u64).saturating_sub(84) / 50;
+        binary_count(data).map_or(0, |n| n.min(room))
     };
     triangles / 2
 }

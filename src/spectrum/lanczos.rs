@@ -861,6 +861,8 @@ pub fn largest_eigenpairs<Op: BlockOperator>(
     loop {
         let cycle_start = cur;
         while cur + b <= m {
+            // one block step is a few milliseconds: an interrupt stops here (crate::cancel)
+            crate::cancel::check()?;
             if params.lagged && cur >= b && lo + b == cur {
                 k.step_lagged(cur)?;
             } else {

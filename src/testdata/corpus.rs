@@ -399,6 +399,25 @@ fn found_by_fuzzing() -> Vec<BadInput> {
     Vec::new()
 }
 
+/// `.npy` inputs the `npy` fuzz target found (each once made the reader panic), with a piece
+/// of the error it must give now.
+pub fn npy_found_by_fuzzing() -> Vec<(Vec<u8>, &'static str)> {
+    // 2026-12-14, 154k runs: a two-byte character first in 'descr' ('ʖ4') was split inside it
+    let descr = b"\x93NUMPY\x01\x80v\x00{A'descr': '\xca\x964', 'fortran_order': False, ' '<i4'\x00\x00\x00\x00\x00\x00\x04hapv_\x11rder': Filse, 'shape': (2, 2), }                  }       \"      \x00".to_vec();
+    // the same character as the type code after a valid byte order
+    let mut code = b"\x93NUMPY\x01\x00\x46\x00{'descr': '<".to_vec();
+    code.extend_from_slice("ʖ".as_bytes());
+    code.extend_from_slice(b"', 'fortran_order': False, 'shape': (1,), }");
+    while code.len() < 10 + 0x46 {
+        code.push(b' ');
+    }
+    code.extend_from_slice(&[0; 8]);
+    vec![
+        (descr, "unsupported npy descr"),
+        (code, "unsupported npy dtype"),
+    ]
+}
+
 /// Odd but legal files the readers must accept, by name. What a program may do with them
 /// differs (a point cloud has nothing to process; all-degenerate faces clean to nothing), and
 /// each test says it; none may panic.
