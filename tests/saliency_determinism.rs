@@ -1,9 +1,8 @@
 //! Determinism (issue 6 item 7): two runs of `meshsal saliency` on the same input write
-//! byte-identical files (timings.json compared without its seconds). `--threads 1` and
-//! `--threads 2` do not agree bit for bit (the parallel dense kernels of the spectrum sum in
-//! another order): they choose the same ranks and GoDec supports, and the values agree to
-//! rounding level, within the bounds the README states (features 1e-11, saliency 1e-9, both
-//! relative to the largest value; measured: 1.6e-13 and 1.9e-12 on this mesh).
+//! byte-identical files (timings.json compared without its seconds), and `--threads 1` and
+//! `--threads 2` agree bit for bit on every value file (`--threads` splits only the O(n²)
+//! stream, whose threads own whole source blocks; the dense stages run on
+//! `Params::dense_threads` = 1).
 
 use meshsal::io::npy::read_npy;
 use meshsal::mesh::generate::{bumpy_sphere, demo_bumps};
@@ -80,7 +79,7 @@ fn timeless(json: &[u8], drop_threads: bool) -> serde_json::Value {
 }
 
 #[test]
-fn runs_are_byte_identical_and_threads_agree_to_rounding() {
+fn runs_are_byte_identical_and_thread_count_independent() {
     let d = tmp_dir("saliency-determinism");
     let m = bumpy_sphere(4, &demo_bumps());
     let mesh = d.join("bumpy.obj");
@@ -106,43 +105,15 @@ fn runs_are_byte_identical_and_threads_agree_to_rounding() {
     for (name, bytes) in &fa {
         if name == "timings.json" {
             assert_eq!(timeless(bytes, false), timeless(&fb[name], false));
+            assert_eq!(timeless(bytes, true), timeless(&fc[name], true));
         } else {
             assert!(bytes == &fb[name], "{name}: two runs differ");
+            assert!(bytes == &fc[name], "{name}: --threads 1 and 2 differ");
         }
     }
-
-    // --threads 1 against --threads 2: the same choices, the values to rounding level
-    let (ta, tc) = (json(&fa["timings.json"]), json(&fc["timings.json"]));
-    for key in ["rank_local", "rank_global", "n_clean", "faces_clean"] {
-        assert_eq!(ta[key], tc[key], "{key}");
-    }
-    for g in ["godec_local", "godec_global"] {
-        for key in ["iterations", "sparse_entries", "converged"] {
-            assert_eq!(
-                ta["components"][0][g][key], tc["components"][0][g][key],
-                "{g}.{key}"
-            );
-        }
-    }
-    for (name, bound) in [
-        ("features.npy", 1e-11),
-        ("local.npy", 1e-9),
-        ("global.npy", 1e-9),
-    ] {
-        let x = read_npy(&a.join(name)).unwrap().1;
-        let y = read_npy(&c.join(name)).unwrap().1;
-        assert_eq!(x.len(), y.len());
-        let scale = x.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-        let diff = x
-            .iter()
-            .zip(&y)
-            .fold(0.0f64, |m, (p, q)| m.max((p - q).abs()));
-        eprintln!(
-            "{name}: --threads 1 vs 2: max |difference| {diff:.3e} = {:.3e} of the largest value",
-            diff / scale
-        );
-        assert!(diff <= bound * scale, "{name}: {diff:e} vs {scale:e}");
-    }
+    let l = read_npy(&a.join("local.npy")).unwrap().1;
+    assert!(l.iter().any(|&x| x != l[0]), "a real result, not constant");
+    assert_eq!(json(&fc["timings.json"])["parameters"]["threads"], 2);
 }
 
 fn json(bytes: &[u8]) -> serde_json::Value {
