@@ -463,7 +463,7 @@ pub fn run(args: &Args, ctx: &Ctx) -> Result<()> {
         atomic::create_dir(&args.output)?;
         img.write_png(&args.output.join("scaling.png"))?;
         md += &format!(
-            "\nFitted total ≈ {:.3e} · n^{:.2} s over these {} meshes (least squares in log-log;              scaling.png).\n",
+            "\nFitted total ≈ {:.3e} · n^{:.2} s over these {} meshes (least squares in log-log; scaling.png).\n",
             fit.coefficient,
             fit.exponent,
             rows.len()
