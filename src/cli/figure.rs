@@ -62,7 +62,7 @@ pub struct Common {
     /// Title over the figure (default: one naming the figure and the mesh).
     #[arg(long)]
     pub title: Option<String>,
-    /// Output PNG.
+    /// Output PNG (default: <mesh stem>.ranks.png, gallery.png, <mesh stem>.compare.png).
     #[arg(short = 'o', long)]
     pub output: Option<PathBuf>,
 }
