@@ -8,7 +8,7 @@
 //! ```
 //! Without MESH it takes every mesh of `../shared/data/meshes` with at most `--max-vertices`
 //! vertices (after cleaning), smallest first. Prints a Markdown table on stdout (progress on
-//! stderr); `--json FILE` also writes the measurements.
+//! stderr), a row as soon as its mesh is done; `--json FILE` also writes the measurements.
 
 use meshsal::baselines::compare::spearman;
 use meshsal::baselines::{Lee2005Params, Method, Song2014Params, lee2005_mesh, song2014};
@@ -101,6 +101,10 @@ fn main() -> Result<()> {
     loaded.sort_by_key(|(_, m)| m.n_vertices());
     let q = Progress::hidden();
     let mut rows = Vec::new();
+    println!(
+        "| mesh | #V | lowrank (s) | lee2005 (s) | song2014 (s) | ρ lowrank–lee2005 | ρ lowrank–song2014 | ρ lee2005–song2014 |"
+    );
+    println!("|---|---:|---:|---:|---:|---:|---:|---:|");
     for (p, mesh) in &loaded {
         let name = p
             .file_name()
@@ -110,7 +114,11 @@ fn main() -> Result<()> {
         let mut seconds = [0.0; 3];
         for (i, m) in Method::ALL.into_iter().enumerate() {
             let t = Instant::now();
-            maps.push(run(m, mesh, threads, &q)?);
+            // A failure is reported in the row (NaN) rather than ending the table.
+            maps.push(run(m, mesh, threads, &q).unwrap_or_else(|e| {
+                eprintln!("{name}: {} failed: {e}", m.name());
+                vec![f64::NAN; mesh.n_vertices()]
+            }));
             seconds[i] = t.elapsed().as_secs_f64();
             eprintln!("{name}: {} {:.2} s", m.name(), seconds[i]);
         }
@@ -119,22 +127,17 @@ fn main() -> Result<()> {
             spearman(&maps[0], &maps[2]),
             spearman(&maps[1], &maps[2]),
         ];
-        rows.push(Row {
+        let r = Row {
             name,
             n: mesh.n_vertices(),
             seconds,
             rho,
-        });
-    }
-    println!(
-        "| mesh | #V | lowrank (s) | lee2005 (s) | song2014 (s) | ρ lowrank–lee2005 | ρ lowrank–song2014 | ρ lee2005–song2014 |"
-    );
-    println!("|---|---:|---:|---:|---:|---:|---:|---:|");
-    for r in &rows {
+        };
         println!(
-            "| {} | {} | {:.1} | {:.1} | {:.1} | {:.2} | {:.2} | {:.2} |",
+            "| {} | {} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} |",
             r.name, r.n, r.seconds[0], r.seconds[1], r.seconds[2], r.rho[0], r.rho[1], r.rho[2]
         );
+        rows.push(r);
     }
     if let Some(path) = json_out {
         let doc: Vec<serde_json::Value> = rows

@@ -27,7 +27,13 @@ pub fn ranks(x: &[f64]) -> Vec<f64> {
 }
 
 /// Spearman rank correlation: the Pearson correlation of the (tie-averaged) ranks.
+///
+/// - `a`, `b`  #V values each
+/// - returns ρ ∈ [−1, 1]; 0 when either is constant; NaN when either holds a non-finite value
 pub fn spearman(a: &[f64], b: &[f64]) -> f64 {
+    if a.iter().chain(b).any(|x| !x.is_finite()) {
+        return f64::NAN;
+    }
     pearson(&ranks(a), &ranks(b))
 }
 
@@ -46,6 +52,7 @@ mod tests {
         assert!((spearman(&a, &c) + 1.0).abs() < 1e-15);
         // scipy.stats.spearmanr([1,2,3,4,5],[2,1,4,3,5]) = 0.8
         assert!((spearman(&a, &[2.0, 1.0, 4.0, 3.0, 5.0]) - 0.8).abs() < 1e-12);
-        assert_eq!(pearson(&a, &[1.0; 5]), 0.0);
+        assert_eq!(spearman(&a, &[1.0; 5]), 0.0);
+        assert!(spearman(&a, &[1.0, f64::NAN, 0.0, 2.0, 3.0]).is_nan());
     }
 }

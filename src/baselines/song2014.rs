@@ -228,6 +228,8 @@ pub fn whole_groups(values: &[f64], k: usize, tol: f64) -> usize {
 ///   mesh is far worse conditioned than the cotan Laplacian (edge weights vary by up to 1e5
 ///   on the shared meshes; max-planck's reaches 1.4e-8), and log-eigenvalue differences need
 ///   nothing like 1e-8;
+/// - convergence on the exact residual at 2.5e-8 instead of 2.5e-10 (the same 1/40 of the
+///   acceptance): `camelhead.off` stalls at 101 of 112 pairs with the default;
 /// - Ritz convergence at 1e-10·θ instead of 1e-12·θ: on exactly multiple eigenvalues (an
 ///   icosphere) the default stalls just short and spends its 60 restarts.
 fn eigs_graph(
@@ -238,6 +240,7 @@ fn eigs_graph(
 ) -> Result<crate::spectrum::Spectrum> {
     let o = EigsOptions {
         residual_tol: 1e-6,
+        converge_residual: Some(2.5e-8),
         tol: 1e-10,
         ..EigsOptions::default()
     };
