@@ -55,7 +55,7 @@ pub(super) fn run(args: &Args, ctx: &Ctx, input: &Input, out: &Path, t0: Instant
         )));
     }
     let t_sal = Instant::now();
-    let (values, record) = compute(method, input, ctx)?;
+    let (values, record) = compute(method, input, ctx).map_err(|e| e.naming(&input.name))?;
     let secs_saliency = t_sal.elapsed().as_secs_f64();
     let cm = &input.clean;
     let v = cm.to_input_vertices(&values, 0.0);
