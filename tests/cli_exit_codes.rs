@@ -106,7 +106,11 @@ fn usage_input_resource_and_output_errors() {
         &["render", "s.obj"],
         &["segment", "s.obj", "-k", "2", "--no-saliency"],
         &["saliency", "s.obj"],
+        &["saliency", "s.obj", "--method", "song2014"],
         &["spectrum", "s.obj"],
+        &["smooth", "s.obj"],
+        &["figure", "ranks", "s.obj"],
+        &["bench", "s.obj"],
     ] {
         let mut args = vec!["--max-vertices", "10"];
         args.extend_from_slice(cmd);
