@@ -3,7 +3,8 @@
 //!
 //! `cargo run --release --example psb_tune -- BENCHMARK_DIR [SALIENCY_CACHE_DIR] [grid]`
 //!
-//! Environment: `KM_SEED_GEODESIC=0|1`, `KM_MIN_SHARE=x` override those k-means parameters;
+//! Environment: `KM_SEED_GEODESIC=0|1`, `KM_MIN_SHARE=x` override those k-means parameters,
+//! `KM_PLAIN_SEEDS=0` chooses the guided run's seeds on the guided distance;
 //! `PSB_TUNE_DUMP=FILE` appends one line per model and setting (`δ η μ b id 1−RI GCEa LCEa`).
 //!
 //! grid: `plain[:δ,…[:η,…]]` (δ × η) or `guided[:μ,…[:b,…[:δ[:η]]]]` (μ × b; needs the cache
@@ -113,7 +114,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let eta = list(4, &[p.eta_convex])[0];
         for weight in list(1, &[0.0, 0.25, 0.5, 0.75]) {
             for seed_bias in list(2, &[f64::INFINITY, 1.0, 0.25]) {
-                let g = Guidance { weight, seed_bias };
+                let g = Guidance {
+                    weight,
+                    seed_bias,
+                    plain_seeds: std::env::var("KM_PLAIN_SEEDS").as_deref() != Ok("0"),
+                };
                 print(delta, eta, g, run(delta, eta, g));
             }
         }

@@ -38,12 +38,16 @@ pub struct Args {
     /// changing the pipeline). Without this option the saliency is computed and not kept.
     #[arg(long, value_name = "DIR")]
     pub saliency_cache: Option<PathBuf>,
-    /// μ of the guided run (share of the saliency jump in the non-geodesic face distance).
+    /// μ ≥ 0 of the guided run (weight of the saliency jump relative to the angular term).
     #[arg(long, default_value_t = Guidance::default().weight)]
     pub saliency_weight: f64,
     /// b of the guided run (seeds maximize distance × (b + normalized saliency)).
     #[arg(long, default_value_t = Guidance::default().seed_bias)]
     pub seed_bias: f64,
+    /// Choose the seeds on the saliency-guided distance (default: the plain k-means seeds, the
+    /// saliency acting on assignment and re-centering only).
+    #[arg(long)]
+    pub saliency_seeds: bool,
     /// Only plain k-means.
     #[arg(long)]
     pub no_saliency: bool,
@@ -212,6 +216,7 @@ pub fn run(args: &Args, ctx: &Ctx) -> Result<()> {
     let guidance = Guidance {
         weight: args.saliency_weight,
         seed_bias: args.seed_bias,
+        plain_seeds: !args.saliency_seeds,
     };
     let bar = ctx.progress.bar("k-means", loaded.len() as u64);
     let per_model: Vec<(SegMetrics, Option<SegMetrics>)> = loaded

@@ -36,12 +36,16 @@ pub struct Args {
     /// Iteration cap.
     #[arg(long, default_value_t = KMeansParams::new(1).max_iter)]
     pub max_iter: usize,
-    /// μ: share of the saliency jump in the non-geodesic part of the face distance (0..1).
+    /// μ ≥ 0: weight of the saliency jump relative to the angular term of the face distance.
     #[arg(long, default_value_t = Guidance::default().weight)]
     pub saliency_weight: f64,
     /// b: seeds maximize distance × (b + normalized saliency).
     #[arg(long, default_value_t = Guidance::default().seed_bias)]
     pub seed_bias: f64,
+    /// Choose the seeds on the saliency-guided distance (default: the plain k-means seeds, the
+    /// saliency acting on assignment and re-centering only).
+    #[arg(long)]
+    pub saliency_seeds: bool,
 }
 
 /// The stem of a mesh path (`dir/dino.obj` → `dino`).
@@ -72,6 +76,7 @@ pub fn run(args: &Args, ctx: &Ctx) -> Result<()> {
     let guidance = Guidance {
         weight: args.saliency_weight,
         seed_bias: args.seed_bias,
+        plain_seeds: !args.saliency_seeds,
     };
     let (saliency, guidance, source) = if args.no_saliency {
         (None, Guidance::NONE, "none (plain k-means)".to_string())

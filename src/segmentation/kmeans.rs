@@ -3,20 +3,23 @@
 //!
 //! **Dual graph.** Nodes are faces; two faces sharing an edge are joined by
 //!
-//! `w(f,g) = δ·Geod(f,g)/avg(Geod) + (1−δ)·[(1−μ)·Ang(f,g)/avg(Ang) + μ·Sal(f,g)/avg(Sal)]`
+//! `w(f,g) = δ·Geod(f,g)/avg(Geod) + (1−δ)·[Ang(f,g)/avg(Ang) + μ·Sal(f,g)/avg(Sal)]`
 //!
 //! - `Geod(f,g)`: centroid of f → midpoint of the shared edge → centroid of g;
 //! - `Ang(f,g) = η·(1 − cos α)`, α the angle between the face normals, η = 1 for a concave edge and
 //!   `eta_convex` (small) for a convex one, so cuts prefer concave creases (the minima rule);
 //! - `Sal(f,g) = |ŝ_f − ŝ_g|`, the jump of the normalized face saliency across the edge (guided
-//!   mode only, μ = `guidance.weight`; μ = 0 is plain k-means): crossing the border of a salient
-//!   region costs, so segment borders settle on it.
+//!   mode only, μ = `guidance.weight` ≥ 0 relative to the angular term; μ = 0 is plain k-means):
+//!   crossing the border of a salient region costs, so segment borders settle on it. (The
+//!   saliency term is added, not taken from the angular term's share: a share would also shift
+//!   the balance towards the geodesic term, i.e. act like a larger δ.)
 //!
 //! The face distance d(f,g) is the shortest path in this graph (Dijkstra).
 //!
 //! **Seeds.** The first seed is the face farthest from the face nearest the area centroid; each
 //! next one maximizes `min_k d(seed_k, f) · (b + ŝ_f)` (b = `guidance.seed_bias`; plain: the
-//! iterative farthest face). **Iteration.** Assign every face to its nearest seed (one
+//! iterative farthest face; with `guidance.plain_seeds` the seeds are those of plain k-means, on
+//! the graph without the saliency term). **Iteration.** Assign every face to its nearest seed (one
 //! multi-source Dijkstra: the clusters are connected), re-center every cluster on the face that
 //! minimizes the sum of distances to the cluster's faces (paths inside the cluster), repeat until
 //! no center moves or `max_iter`. The medoid search evaluates a handful of candidates exactly — the
@@ -35,11 +38,13 @@ use std::collections::HashMap;
 /// How the global saliency guides the segmentation (all zero = plain k-means).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Guidance {
-    /// μ: the share of the non-geodesic part of the dual edge weight given to the saliency jump
-    /// across the edge (0 … 1).
+    /// μ ≥ 0: the weight of the saliency jump across a dual edge relative to the angular term.
     pub weight: f64,
-    /// b: seeds maximize `distance · (b + ŝ)`; large b = plain farthest-face seeds.
+    /// b: seeds maximize `distance · (b + ŝ)`; infinite b = farthest-face seeds.
     pub seed_bias: f64,
+    /// Seeds chosen on the plain graph (no saliency term), as plain k-means does; the saliency
+    /// then acts on the assignment and the re-centering only.
+    pub plain_seeds: bool,
 }
 
 impl Guidance {
@@ -47,16 +52,19 @@ impl Guidance {
     pub const NONE: Guidance = Guidance {
         weight: 0.0,
         seed_bias: f64::INFINITY,
+        plain_seeds: true,
     };
 }
 
 impl Default for Guidance {
-    /// The guided mode's starting values (μ = 0.5, b = 1). Not yet tuned: the saliency pipeline
-    /// is needed to score them on the Princeton subset (README, "Segmentation").
+    /// μ = 1, farthest-face seeds (b = ∞) on the plain graph: chosen on the Princeton subset
+    /// (README, "Segmentation": μ ∈ {0.1 … 2} × plain/guided seeds × b ∈ {∞, 1, 0.25}; every
+    /// μ ≥ 0.5 with plain seeds improves both 1 − RI and GCE but one, μ = 1 is mid-plateau).
     fn default() -> Self {
         Guidance {
-            weight: 0.5,
-            seed_bias: 1.0,
+            weight: 1.0,
+            seed_bias: f64::INFINITY,
+            plain_seeds: true,
         }
     }
 }
@@ -187,9 +195,12 @@ impl DualGraph {
                 "face {f} refers to a vertex beyond the {nv} vertices"
             )));
         }
-        if !(0.0..=1.0).contains(&delta) || !(0.0..=1.0).contains(&guidance_weight) {
+        if !(0.0..=1.0).contains(&delta) {
+            return Err(Error::usage("delta must lie in [0, 1]"));
+        }
+        if !guidance_weight.is_finite() || guidance_weight < 0.0 {
             return Err(Error::usage(
-                "delta and the guidance weight must lie in [0, 1]",
+                "the saliency guidance weight must be finite and non-negative",
             ));
         }
         if eta_convex.is_nan() || eta_convex < 0.0 {
@@ -285,7 +296,7 @@ impl DualGraph {
             .iter()
             .map(|r| {
                 let w = delta * term(r.geod, ag)
-                    + (1.0 - delta) * ((1.0 - mu) * term(r.ang, aa) + mu * term(r.sal, asal));
+                    + (1.0 - delta) * (term(r.ang, aa) + mu * term(r.sal, asal));
                 (r.f, r.g, w)
             })
             .collect();
@@ -360,8 +371,21 @@ pub fn kmeans_segment(
             norm(sub(dual.centroids[a], c)).total_cmp(&norm(sub(dual.centroids[b], c)))
         })
         .unwrap_or(0);
+    let plain_dual = if guidance.plain_seeds && shat.is_some() && !params.seed_geodesic {
+        Some(DualGraph::new(
+            mesh,
+            params.delta,
+            params.eta_convex,
+            None,
+            0.0,
+        )?)
+    } else {
+        None
+    };
     let sg = if params.seed_geodesic {
         &dual.geodesic
+    } else if let Some(p) = &plain_dual {
+        &p.graph
     } else {
         g
     };
@@ -700,6 +724,7 @@ mod tests {
         let g = Guidance {
             weight: 1.0,
             seed_bias: 1.0,
+            plain_seeds: false,
         };
         let r = kmeans_segment(
             &m,
