@@ -10,7 +10,8 @@
 //! figures: a panel shows where its field is high, not how it compares in magnitude to another.
 
 use super::Ctx;
-use meshsal::baselines::{Lee2005Params, Method, lee2005};
+use meshsal::baselines::{Lee2005Params, Method, Song2014Params, lee2005_mesh, song2014};
+use meshsal::linalg::par_for_threads;
 use meshsal::mesh::TriMesh;
 use meshsal::mesh::clean::{CleanMesh, clean};
 use meshsal::mesh::generate;
@@ -22,7 +23,7 @@ use meshsal::render::image::WHITE;
 use meshsal::render::raster::{Colors, RenderOptions, Renderer};
 use meshsal::render::sheet::{Panel, Sheet};
 use meshsal::saliency::{MeshSaliency, Params, RankChoice, RankUsed, Subspace, saliency_mesh};
-use meshsal::{Error, Progress, Result, io, operators};
+use meshsal::{Error, Progress, Result, io};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -94,12 +95,12 @@ pub struct RanksArgs {
 #[derive(clap::Args, Debug)]
 #[command(after_help = "\
 --views and --up take one value for every mesh or a comma-separated list with one value per
-mesh, e.g. --up y,y,z for a horse.ply modelled with +z up (orbit views cannot be listed).")]
+mesh, e.g. --up y,y,z for a horse.ply modelled with +z up, --views front,orbit:30,20,right.")]
 pub struct GalleryArgs {
     /// Mesh files (.obj, .off, .ply, .stl), one column each.
     #[arg(required = true)]
     pub meshes: Vec<PathBuf>,
-    /// The view of each mesh: front, back, left, right, top, bottom.
+    /// The view of each mesh: front, back, left, right, top, bottom or orbit:AZ,EL.
     #[arg(long, default_value = "front")]
     pub views: String,
     /// The up axis of each mesh: y, -y, z, -z, x, -x.
@@ -402,7 +403,16 @@ fn gallery(a: &GalleryArgs, ctx: &Ctx) -> Result<()> {
     let t0 = Instant::now();
     check_common(&a.common)?;
     let k = a.meshes.len();
-    let views = per_mesh(&a.views, k, "--views", one_view)?;
+    let views = match parse_views(&a.views)? {
+        v if v.len() == 1 => vec![v[0]; k],
+        v if v.len() == k => v,
+        v => {
+            return Err(Error::usage(format!(
+                "--views has {} views for {k} meshes (give one, or one per mesh)",
+                v.len()
+            )));
+        }
+    };
     let ups = per_mesh(&a.up, k, "--up", |s| s.parse::<Up>())?;
     let p = params(&a.common, ctx);
     let (mut local, mut global) = (Vec::with_capacity(k), Vec::with_capacity(k));
@@ -458,22 +468,23 @@ fn method_saliency(
     mesh: &TriMesh,
     p: &Params,
     progress: &Progress,
-) -> Result<Option<(Vec<f64>, String)>> {
+) -> Result<(Vec<f64>, String)> {
     match method {
         Method::Lowrank => {
             let sal = saliency_mesh(mesh, p, progress)?;
             let cap = format!("local, {}", rank_caption(main_rank(&sal, Subspace::Local)?));
-            Ok(Some((sal.local, cap)))
+            Ok((sal.local, cap))
         }
         Method::Lee2005 => {
-            let l = operators::cotan_laplacian(mesh);
-            let m = operators::mass_voronoi(mesh);
-            let h = operators::mean_curvature(mesh, &l, &m);
-            let r = lee2005(mesh, &h, &Lee2005Params::default(), progress)?;
-            Ok(Some((r.saliency, "σ = 2, 3, 4, 5, 6 ε".into())))
+            let r = lee2005_mesh(mesh, &Lee2005Params::default(), progress)?;
+            Ok((r.saliency, "σ = 2, 3, 4, 5, 6 ε".into()))
         }
-        // Not in the library yet: the panel is left out with a warning (see `compare`).
-        Method::Song2014 => Ok(None),
+        Method::Song2014 => {
+            let sp = Song2014Params::default();
+            let r = song2014(mesh, &sp, par_for_threads(p.threads), progress)?;
+            let k = r.components.iter().map(|c| c.eigenpairs).max().unwrap_or(0);
+            Ok((r.saliency, format!("t = 1-5 ε², {k} eigenpairs")))
+        }
     }
 }
 
@@ -494,21 +505,14 @@ fn compare(a: &CompareArgs, ctx: &Ctx) -> Result<()> {
     let mut panels = Vec::new();
     for method in Method::ALL {
         let t = Instant::now();
-        match method_saliency(method, mesh, &p, &ctx.progress)? {
-            Some((values, cap)) => {
-                let secs = t.elapsed().as_secs_f64();
-                panels.push(
-                    painter
-                        .panel(&values)?
-                        .title(method.name())
-                        .caption(format!("{cap}; {secs:.1} s")),
-                );
-            }
-            None => ctx.progress.warn(format!(
-                "{}: not available in this build; left out of the figure",
-                method.name()
-            )),
-        }
+        let (values, cap) = method_saliency(method, mesh, &p, &ctx.progress)?;
+        let secs = t.elapsed().as_secs_f64();
+        panels.push(
+            painter
+                .panel(&values)?
+                .title(method.title())
+                .caption(format!("{cap}; {secs:.1} s")),
+        );
     }
     let title = a
         .common
