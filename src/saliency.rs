@@ -184,8 +184,8 @@ const MEM_N: f64 = 10_092.0;
 const THREAD_GAIN: f64 = 0.6;
 
 /// Estimated time and memory of [`saliency`] on one component of `n` vertices with `m`
-/// eigenpairs and `threads` threads (a simple model fitted through two meshes and not yet checked
-/// above 43k vertices; detail-rich meshes skip fewer distance tiles and take longer).
+/// eigenpairs and `threads` threads (a simple model fitted through two meshes; on a 134k scan it
+/// overestimated the time 1.6× and the memory by 8%; detail-rich meshes take longer).
 pub fn estimate_cost(n: usize, m: usize, threads: usize) -> CostEstimate {
     let (nf, mf) = (n as f64, m as f64);
     let cpu = CPU_N2 * nf * nf * (0.5 + 0.5 * mf / 200.0) + CPU_N * nf;
