@@ -2,56 +2,13 @@
 //! Prints the raw Eq. 9 count per k-means seed for the mesh, a rotated+scaled copy and a
 //! vertex-permuted copy, local and global subspaces (`VARIANTS=orig,rot,perm`). With `DIFF=1`
 //! it instead compares the features and the k-means runs of the mesh and its rotated copy.
+use meshsal::Progress;
 use meshsal::descriptor::{feature_matrix, global_rows, local_rows};
 use meshsal::io::read_clean_mesh;
 use meshsal::linalg::Par;
 use meshsal::lowrank::rank::{RankParams, estimate_rank};
-use meshsal::mesh::generate::demo;
+use meshsal::mesh::generate::{demo, permute_vertices, similarity};
 use meshsal::saliency::{Params, RankChoice, saliency};
-use meshsal::{Progress, TriMesh};
-
-fn transform(mesh: &TriMesh) -> TriMesh {
-    let (a, b, c) = (0.7f64, -1.3f64, 2.1f64);
-    let rx = [
-        [1.0, 0.0, 0.0],
-        [0.0, a.cos(), -a.sin()],
-        [0.0, a.sin(), a.cos()],
-    ];
-    let ry = [
-        [b.cos(), 0.0, b.sin()],
-        [0.0, 1.0, 0.0],
-        [-b.sin(), 0.0, b.cos()],
-    ];
-    let rz = [
-        [c.cos(), -c.sin(), 0.0],
-        [c.sin(), c.cos(), 0.0],
-        [0.0, 0.0, 1.0],
-    ];
-    let mul = |m: [[f64; 3]; 3], p: [f64; 3]| {
-        [0, 1, 2].map(|r| m[r][0] * p[0] + m[r][1] * p[1] + m[r][2] * p[2])
-    };
-    let v = mesh
-        .vertices
-        .iter()
-        .map(|&p| {
-            let q = mul(rz, mul(ry, mul(rx, p)));
-            [37.5 * q[0] + 4.0, 37.5 * q[1] - 120.0, 37.5 * q[2] + 9.5]
-        })
-        .collect();
-    TriMesh::new(v, mesh.faces.clone())
-}
-
-fn permute(mesh: &TriMesh) -> TriMesh {
-    let n = mesh.n_vertices();
-    // new index of old vertex i
-    let perm: Vec<usize> = (0..n).map(|i| (i * 7919 + 13) % n).collect();
-    let mut v = vec![[0.0; 3]; n];
-    for i in 0..n {
-        v[perm[i]] = mesh.vertices[i];
-    }
-    let f = mesh.faces.iter().map(|t| t.map(|i| perm[i])).collect();
-    TriMesh::new(v, f)
-}
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
@@ -73,10 +30,14 @@ fn main() {
             .unwrap()
             .features
             .unwrap();
-        let b = saliency(&transform(&mesh), &params, &Progress::hidden())
-            .unwrap()
-            .features
-            .unwrap();
+        let b = saliency(
+            &similarity(&mesh, 37.5, [4.0, -120.0, 9.5]),
+            &params,
+            &Progress::hidden(),
+        )
+        .unwrap()
+        .features
+        .unwrap();
         let (xa, xb) = (feature_matrix(&a), feature_matrix(&b));
         let (mut big, mut maxd, mut cols) = (0usize, 0.0f64, std::collections::BTreeSet::new());
         for j in 0..xa.ncols() {
@@ -129,8 +90,12 @@ fn main() {
     }
     for name in variants.split(',') {
         let m = match name {
-            "rot" => transform(&mesh),
-            "perm" => permute(&mesh),
+            "rot" => similarity(&mesh, 37.5, [4.0, -120.0, 9.5]),
+            "perm" => {
+                let n = mesh.n_vertices();
+                let perm: Vec<usize> = (0..n).map(|j| (j * 7919 + 13) % n).collect();
+                permute_vertices(&mesh, &perm).0
+            }
             _ => mesh.clone(),
         };
         let s = saliency(&m, &params, &Progress::hidden()).unwrap();

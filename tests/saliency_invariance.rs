@@ -4,7 +4,7 @@
 //! The subdivision tests need `../shared` (real meshes) and skip with a notice without it.
 
 use meshsal::io::read_clean_mesh;
-use meshsal::mesh::generate::{demo, loop_subdivide};
+use meshsal::mesh::generate::{demo, loop_subdivide, permute_vertices, similarity};
 use meshsal::saliency::{Params, Saliency, pearson, saliency, top_overlap};
 use meshsal::testdata::{shared_mesh, shared_or_skip};
 use meshsal::{Progress, TriMesh};
@@ -20,43 +20,11 @@ fn run(mesh: &TriMesh) -> Saliency {
     saliency(mesh, &params(), &Progress::hidden()).unwrap()
 }
 
-/// Rotation about a generic axis, uniform scale and translation.
-fn transform(mesh: &TriMesh, s: f64, t: [f64; 3]) -> TriMesh {
-    let (a, b, c) = (0.7f64, -1.3f64, 2.1f64);
-    let rx = [
-        [1.0, 0.0, 0.0],
-        [0.0, a.cos(), -a.sin()],
-        [0.0, a.sin(), a.cos()],
-    ];
-    let ry = [
-        [b.cos(), 0.0, b.sin()],
-        [0.0, 1.0, 0.0],
-        [-b.sin(), 0.0, b.cos()],
-    ];
-    let rz = [
-        [c.cos(), -c.sin(), 0.0],
-        [c.sin(), c.cos(), 0.0],
-        [0.0, 0.0, 1.0],
-    ];
-    let mul = |m: [[f64; 3]; 3], p: [f64; 3]| {
-        [0, 1, 2].map(|r| m[r][0] * p[0] + m[r][1] * p[1] + m[r][2] * p[2])
-    };
-    let v = mesh
-        .vertices
-        .iter()
-        .map(|&p| {
-            let q = mul(rz, mul(ry, mul(rx, p)));
-            [s * q[0] + t[0], s * q[1] + t[1], s * q[2] + t[2]]
-        })
-        .collect();
-    TriMesh::new(v, mesh.faces.clone())
-}
-
 #[test]
 fn rigid_motion_and_scale_do_not_change_saliency() {
     let mesh = demo();
     let a = run(&mesh);
-    let b = run(&transform(&mesh, 37.5, [4.0, -120.0, 9.5]));
+    let b = run(&similarity(&mesh, 37.5, [4.0, -120.0, 9.5]));
     let (pl, pg) = (pearson(&a.local, &b.local), pearson(&a.global, &b.global));
     eprintln!(
         "demo rotated+scaled: Pearson local {pl:.6} global {pg:.6}; ranks {} {} vs {} {}",
@@ -80,14 +48,8 @@ fn vertex_permutation_permutes_the_values() {
         state ^= state << 17;
         perm.swap(i, (state % (i as u64 + 1)) as usize);
     }
-    let mut inv = vec![0; n];
-    for (j, &o) in perm.iter().enumerate() {
-        inv[o] = j;
-    }
-    let v = perm.iter().map(|&o| mesh.vertices[o]).collect();
-    let mut f: Vec<[usize; 3]> = mesh.faces.iter().map(|f| f.map(|i| inv[i])).collect();
-    f.reverse();
-    let permuted = TriMesh::new(v, f);
+    let (mut permuted, inv) = permute_vertices(&mesh, &perm);
+    permuted.faces.reverse();
     let a = run(&mesh);
     let b = run(&permuted);
     assert_eq!(a.rank_local.rank, b.rank_local.rank);

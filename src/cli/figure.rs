@@ -251,6 +251,29 @@ fn output(c: &Common, default: String) -> PathBuf {
 }
 
 /// Runs the paper's method, keeping the features for the rank sweeps.
+/// Composes `sheet`, writes it to `-o` (or `default`) and reports size and time (`note` goes
+/// before the time, e.g. "5 meshes, ").
+fn write_sheet(
+    sheet: Sheet,
+    c: &Common,
+    default: String,
+    note: &str,
+    t0: Instant,
+    ctx: &Ctx,
+) -> Result<()> {
+    let img = sheet.compose()?;
+    let out = output(c, default);
+    img.write_png(&out)?;
+    ctx.progress.info(format!(
+        "wrote {} ({}×{}, {note}{:.1} s)",
+        out.display(),
+        img.width,
+        img.height,
+        t0.elapsed().as_secs_f64()
+    ));
+    Ok(())
+}
+
 fn run_saliency(mesh: &TriMesh, p: &Params, progress: &Progress) -> Result<MeshSaliency> {
     let p = Params {
         keep_features: true,
@@ -367,20 +390,17 @@ fn ranks(a: &RanksArgs, ctx: &Ctx) -> Result<()> {
             input.stem
         )
     });
-    let img = sheet(a.common.size, &title, a.common.colormap)
+    let s = sheet(a.common.size, &title, a.common.colormap)
         .row("local", local)
-        .row("global", global)
-        .compose()?;
-    let out = output(&a.common, format!("{}.ranks.png", input.stem));
-    img.write_png(&out)?;
-    ctx.progress.info(format!(
-        "wrote {} ({}×{}, {:.1} s)",
-        out.display(),
-        img.width,
-        img.height,
-        t0.elapsed().as_secs_f64()
-    ));
-    Ok(())
+        .row("global", global);
+    write_sheet(
+        s,
+        &a.common,
+        format!("{}.ranks.png", input.stem),
+        "",
+        t0,
+        ctx,
+    )
 }
 
 /// A comma-separated per-mesh option: one value for all meshes or one per mesh.
@@ -446,20 +466,11 @@ fn gallery(a: &GalleryArgs, ctx: &Ctx) -> Result<()> {
         .title
         .clone()
         .unwrap_or_else(|| "Local (Eq. 7) and global (Eq. 8) saliency".into());
-    let img = sheet(a.common.size, &title, a.common.colormap)
+    let s = sheet(a.common.size, &title, a.common.colormap)
         .row("local", local)
-        .row("global", global)
-        .compose()?;
-    let out = output(&a.common, "gallery.png".into());
-    img.write_png(&out)?;
-    ctx.progress.info(format!(
-        "wrote {} ({}×{}, {k} meshes, {:.1} s)",
-        out.display(),
-        img.width,
-        img.height,
-        t0.elapsed().as_secs_f64()
-    ));
-    Ok(())
+        .row("global", global);
+    let note = format!("{k} meshes, ");
+    write_sheet(s, &a.common, "gallery.png".into(), &note, t0, ctx)
 }
 
 /// The saliency of `method` on a clean mesh (#V), with a caption for the panel.
@@ -519,17 +530,13 @@ fn compare(a: &CompareArgs, ctx: &Ctx) -> Result<()> {
         .title
         .clone()
         .unwrap_or_else(|| format!("{} — saliency methods", input.stem));
-    let img = sheet(a.common.size, &title, a.common.colormap)
-        .row("", panels)
-        .compose()?;
-    let out = output(&a.common, format!("{}.compare.png", input.stem));
-    img.write_png(&out)?;
-    ctx.progress.info(format!(
-        "wrote {} ({}×{}, {:.1} s)",
-        out.display(),
-        img.width,
-        img.height,
-        t0.elapsed().as_secs_f64()
-    ));
-    Ok(())
+    let s = sheet(a.common.size, &title, a.common.colormap).row("", panels);
+    write_sheet(
+        s,
+        &a.common,
+        format!("{}.compare.png", input.stem),
+        "",
+        t0,
+        ctx,
+    )
 }

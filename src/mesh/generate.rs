@@ -147,6 +147,60 @@ pub fn demo() -> TriMesh {
     bumpy_sphere(5, &demo_bumps())
 }
 
+/// A similarity copy of a mesh: rotated about a fixed generic axis (Euler angles 0.7, −1.3, 2.1
+/// rad about x, y, z), uniformly scaled by `s`, translated by `t` — for invariance checks.
+///
+/// - `mesh`  #V by 3 vertices, #F by 3 faces
+/// - returns the same faces with vertices `s·R·v + t`
+pub fn similarity(mesh: &TriMesh, s: f64, t: [f64; 3]) -> TriMesh {
+    let (a, b, c) = (0.7f64, -1.3f64, 2.1f64);
+    let rx = [
+        [1.0, 0.0, 0.0],
+        [0.0, a.cos(), -a.sin()],
+        [0.0, a.sin(), a.cos()],
+    ];
+    let ry = [
+        [b.cos(), 0.0, b.sin()],
+        [0.0, 1.0, 0.0],
+        [-b.sin(), 0.0, b.cos()],
+    ];
+    let rz = [
+        [c.cos(), -c.sin(), 0.0],
+        [c.sin(), c.cos(), 0.0],
+        [0.0, 0.0, 1.0],
+    ];
+    let mul = |m: [[f64; 3]; 3], p: [f64; 3]| {
+        [0, 1, 2].map(|r| m[r][0] * p[0] + m[r][1] * p[1] + m[r][2] * p[2])
+    };
+    let v = mesh
+        .vertices
+        .iter()
+        .map(|&p| {
+            let q = mul(rz, mul(ry, mul(rx, p)));
+            [s * q[0] + t[0], s * q[1] + t[1], s * q[2] + t[2]]
+        })
+        .collect();
+    TriMesh::new(v, mesh.faces.clone())
+}
+
+/// The mesh with its vertices renumbered: new vertex j is old vertex `perm[j]`.
+///
+/// - `perm`  a permutation of 0..#V
+/// - returns the renumbered mesh and `inv` (old vertex o is new vertex `inv[o]`); faces keep
+///   their order and orientation
+pub fn permute_vertices(mesh: &TriMesh, perm: &[usize]) -> (TriMesh, Vec<usize>) {
+    let n = mesh.n_vertices();
+    assert_eq!(perm.len(), n, "one entry per vertex");
+    let mut inv = vec![usize::MAX; n];
+    for (j, &o) in perm.iter().enumerate() {
+        inv[o] = j;
+    }
+    assert!(inv.iter().all(|&j| j < n), "perm must be a permutation");
+    let v = perm.iter().map(|&o| mesh.vertices[o]).collect();
+    let f = mesh.faces.iter().map(|f| f.map(|i| inv[i])).collect();
+    (TriMesh::new(v, f), inv)
+}
+
 /// One step of Loop subdivision (Loop 1987), with the usual crease rules on boundary edges.
 ///
 /// - `mesh`  #V by 3 vertices, #F by 3 faces (manifold edges expected; an edge with more than two
