@@ -50,7 +50,7 @@ fn main() {
         let t_all = t.elapsed().as_secs_f64();
         let r = &s.report;
         println!(
-            "n {} total {:.3} ops {:.3} eigs {:.3} | factor {:.3} solve {:.3} orth {:.3} rr {:.3} restart {:.3} extract {:.3} check {:.3} | matvec {} restarts {} 2nd {} fb {} res {:.1e} orth {:.1e} inertia {:?}",
+            "n {} total {:.3} ops {:.3} eigs {:.3} | factor {:.3} solve {:.3} orth {:.3} rr {:.3} restart {:.3} extract {:.3} check {:.3} | matvec {} blocks {} rr-steps {} restarts {} 2nd {} fb {} res {:.1e} orth {:.1e} inertia {:?}",
             r.n,
             t_all,
             t_op,
@@ -63,6 +63,8 @@ fn main() {
             r.seconds.extract,
             r.seconds.check,
             r.n_matvec,
+            r.n_blocks,
+            r.n_rayleigh_ritz,
             r.restarts,
             r.n_second_pass,
             r.n_qr_fallback,

@@ -59,6 +59,26 @@ pub fn matmul_accum(
     faer::linalg::matmul::matmul(dst, accum, lhs, rhs, alpha, par);
 }
 
+/// The lower triangle (diagonal included) of the Gram matrix `aᵀ a`, half the work of the
+/// full product; the strict upper triangle of `dst` is left untouched.
+///
+/// - `dst`  k by k
+/// - `a`    n by k
+pub fn gram_lower(dst: MatMut<'_, f64>, a: MatRef<'_, f64>, par: Par) {
+    use faer::linalg::matmul::triangular::{BlockStructure, matmul};
+    matmul(
+        dst,
+        BlockStructure::TriangularLower,
+        Accum::Replace,
+        a.transpose(),
+        BlockStructure::Rectangular,
+        a,
+        BlockStructure::Rectangular,
+        1.0,
+        par,
+    );
+}
+
 /// A mutable row-major view: `nrows` by `ncols`, rows `row_stride` elements apart.
 ///
 /// Use this, not faer's `MatMut::from_row_major_slice_with_stride_mut`: in faer 0.24.4 that

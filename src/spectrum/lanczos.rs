@@ -96,6 +96,8 @@ pub struct KrylovSchurStats {
     pub n_second_pass: usize,
     /// Blocks orthonormalized by the fallback instead of CholQR2.
     pub n_fallback: usize,
+    /// Rayleigh–Ritz steps (convergence checks).
+    pub n_rayleigh_ritz: usize,
     /// Columns replaced by random vectors (rank-deficient blocks).
     pub n_replaced: usize,
     /// Largest cheap residual estimate / θ among the returned pairs.
@@ -926,6 +928,7 @@ struct RitzState {
 impl<'a, Op: BlockOperator> Krylov<'a, Op> {
     fn rayleigh_ritz(&mut self, cur: usize, want: usize) -> Result<RitzState> {
         let t0 = Instant::now();
+        self.stats.n_rayleigh_ritz += 1;
         let b = self.b;
         let tm = self.t.as_ref().submatrix(0, 0, cur, cur).to_owned();
         let eig = tm

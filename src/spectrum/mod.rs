@@ -123,6 +123,11 @@ pub struct SpectrumReport {
     pub restarts: usize,
     /// Vectors the shift-invert operator was applied to (one sparse solve each).
     pub n_matvec: usize,
+    /// Block steps (one multi-right-hand-side solve and one pass over the basis each) and
+    /// Rayleigh–Ritz steps (convergence checks; each a dense eigensolve of the projected
+    /// matrix).
+    pub n_blocks: usize,
+    pub n_rayleigh_ritz: usize,
     /// Blocks that needed a second Gram–Schmidt pass / the QR fallback.
     pub n_second_pass: usize,
     pub n_qr_fallback: usize,
@@ -476,6 +481,8 @@ impl EigenSolver {
                 rep.n_matvec = st.n_matvec;
                 rep.n_second_pass = st.n_second_pass;
                 rep.n_qr_fallback = st.n_fallback;
+                rep.n_blocks = st.n_blocks;
+                rep.n_rayleigh_ritz = st.n_rayleigh_ritz;
                 rep.seconds.solve = st.seconds_apply;
                 rep.seconds.orthogonalize = st.seconds_orth;
                 rep.seconds.rayleigh_ritz = st.seconds_rayleigh_ritz;
@@ -709,28 +716,23 @@ fn finish(
         }
         max_rel = max_rel.max(rel);
     }
-    // M-orthonormality
-    let mut mphi = phi.clone();
+    // M-orthonormality: ΦᵀMΦ = (M^{1/2}Φ)ᵀ(M^{1/2}Φ), symmetric, so its lower triangle
+    let sqrt_mass: Vec<f64> = mass.iter().map(|m| m.sqrt()).collect();
+    let mut sphi = phi.clone();
     for c in 0..k {
-        let col = mphi
+        let col = sphi
             .col_mut(c)
             .try_as_col_major_mut()
             .unwrap()
             .as_slice_mut();
-        col.iter_mut().zip(mass).for_each(|(x, m)| *x *= m);
+        col.iter_mut().zip(&sqrt_mass).for_each(|(x, m)| *x *= m);
     }
     let mut g = Mat::<f64>::zeros(k, k);
-    matmul(
-        g.as_mut(),
-        Accum::Replace,
-        phi.transpose(),
-        mphi.as_ref(),
-        1.0,
-        par,
-    );
+    crate::linalg::gram_lower(g.as_mut(), sphi.as_ref(), par);
+    drop(sphi);
     let mut orth = 0.0f64;
     for j in 0..k {
-        for i in 0..k {
+        for i in j..k {
             let want = if i == j { 1.0 } else { 0.0 };
             orth = orth.max((g[(i, j)] - want).abs());
         }
