@@ -563,24 +563,24 @@ fn stream(
 
 /// Per-thread buffers, reused across blocks.
 struct Scratch {
-    /// level index per (source, vertex): B by #V
+    /// level index per vertex of the current source: #V
     lv: Vec<u8>,
     /// distances of the computed tiles, compacted: B by (slots·tile)
     d: Vec<f64>,
     /// compact slot of each tile in `d` (u32::MAX = not computed in this block)
     slot: Vec<u32>,
-    /// min / max level index per (source, tile): B by #tiles
+    /// min / max level index per tile of the current source: #tiles
     lmin: Vec<u8>,
     lmax: Vec<u8>,
-    /// min / max level index per (source, group): B by #groups
+    /// min / max level index per group of the current source: #groups
     gmin: Vec<u8>,
     gmax: Vec<u8>,
     /// gathered source rows of W: B by dim
     lhs: Vec<f64>,
-    /// tiles whose level rows (all `cap` of them) hold the fill value k
+    /// tiles whose entries of `lv` hold the fill value k
     filled: Vec<bool>,
-    /// rows (sources) the buffers hold
-    cap: usize,
+    /// the crossing faces of one group (indices into its faces; as long as the largest group)
+    crossing: Vec<u32>,
     contours: Contours,
 }
 
@@ -588,16 +588,23 @@ impl Scratch {
     fn new(p: &Prepared, params: &ShapeContextParams) -> Scratch {
         let b = p.tiling.tile_size().min(p.n);
         Scratch {
-            lv: vec![params.levels as u8; b * p.n],
+            lv: vec![params.levels as u8; p.n],
             d: Vec::new(),
             slot: vec![u32::MAX; p.nt],
-            lmin: vec![0; b * p.nt],
-            lmax: vec![0; b * p.nt],
-            gmin: vec![0; b * p.ng],
-            gmax: vec![0; b * p.ng],
+            lmin: vec![0; p.nt],
+            lmax: vec![0; p.nt],
+            gmin: vec![0; p.ng],
+            gmax: vec![0; p.ng],
             lhs: vec![0.0; b * p.dim],
             filled: vec![true; p.nt],
-            cap: b,
+            crossing: vec![
+                0;
+                p.group_off
+                    .windows(2)
+                    .map(|w| w[1] - w[0])
+                    .max()
+                    .unwrap_or(0)
+            ],
             contours: Contours::new(&p.levels, params.bins, p.n_edges),
         }
     }
@@ -640,9 +647,7 @@ fn process_block(job: BlockJob<'_>) -> StreamStats {
         out_h,
         out_l,
     } = job;
-    let n = p.n;
     let nt = p.nt;
-    let ng = p.ng;
     let dim = p.dim;
     let ts = p.tiling.tile_size();
     debug_assert!(ts.is_power_of_two());
@@ -678,29 +683,60 @@ fn process_block(job: BlockJob<'_>) -> StreamStats {
     }
     let lhs = MatRef::from_row_major_slice(&scr.lhs[..b * dim], b, dim);
 
-    // 2. distances and level indices of the computed tiles
+    // 2. the distance GEMMs of the computed tiles (−2 w_s·w_j; the epilogue is per source)
     for (q, &t) in active.iter().enumerate() {
         let tr = p.tiling.range(t);
         let len = tr.len();
         let rhs = MatRef::from_row_major_slice(&p.wn[tr.start * dim..tr.end * dim], len, dim);
         let col0 = q * ts;
-        {
-            let dst = crate::linalg::row_major_mut(
-                &mut scr.d[col0..(b - 1) * stride + col0 + len],
-                b,
-                len,
-                stride,
-            );
-            crate::linalg::matmul(dst, lhs, rhs.transpose(), -2.0, Par::Seq);
-        }
+        let dst = crate::linalg::row_major_mut(
+            &mut scr.d[col0..(b - 1) * stride + col0 + len],
+            b,
+            len,
+            stride,
+        );
+        crate::linalg::matmul(dst, lhs, rhs.transpose(), -2.0, Par::Seq);
         st.gemm_flop += 2.0 * (b * len * dim) as f64;
-        let (g0, g1) = (tr.start >> p.gshift, ((tr.end - 1) >> p.gshift) + 1);
-        for (r, &s) in blk.sources.iter().enumerate() {
-            let drow = &mut scr.d[r * stride + col0..r * stride + col0 + len];
-            let lrow = &mut scr.lv[r * n + tr.start..r * n + tr.end];
+    }
+    // skipped tiles: every vertex is outside all levels (the same for every source)
+    for t in 0..nt {
+        if scr.slot[t] == u32::MAX {
+            let tr = p.tiling.range(t);
+            let (g0, g1) = (tr.start >> p.gshift, ((tr.end - 1) >> p.gshift) + 1);
+            scr.lmin[t] = kl;
+            scr.lmax[t] = kl;
+            scr.gmin[g0..g1].fill(kl);
+            scr.gmax[g0..g1].fill(kl);
+        }
+    }
+    // level indices of skipped tiles that faces of computed tiles touch
+    for &t in &active {
+        scr.filled[t] = false;
+    }
+    for &t in &active {
+        for &u in &p.tile_nb[t] {
+            let u = u as usize;
+            if scr.slot[u] == u32::MAX && !scr.filled[u] {
+                scr.lv[p.tiling.range(u)].fill(kl);
+                scr.filled[u] = true;
+            }
+        }
+    }
+    st.dist_seconds = clock.elapsed().as_secs_f64();
+
+    // 3. per source: the epilogue of its distance row (while the row is in cache), then its
+    //    contours
+    let per = params.per_level() * params.levels;
+    for (r, &s) in blk.sources.iter().enumerate() {
+        let clock = std::time::Instant::now();
+        let drow = &mut scr.d[r * stride..(r + 1) * stride];
+        for (q, &t) in active.iter().enumerate() {
+            let tr = p.tiling.range(t);
+            let col0 = q * ts;
+            let (g0, g1) = (tr.start >> p.gshift, ((tr.end - 1) >> p.gshift) + 1);
             let (lo, hi) = epilogue(
-                drow,
-                lrow,
+                &mut drow[col0..col0 + tr.len()],
+                &mut scr.lv[tr.clone()],
                 p.sqn[s],
                 &p.sqn[tr.clone()],
                 &p.levels,
@@ -710,58 +746,23 @@ fn process_block(job: BlockJob<'_>) -> StreamStats {
                     None
                 },
                 1 << p.gshift,
-                &mut scr.gmin[r * ng + g0..r * ng + g1],
-                &mut scr.gmax[r * ng + g0..r * ng + g1],
+                &mut scr.gmin[g0..g1],
+                &mut scr.gmax[g0..g1],
             );
-            scr.lmin[r * nt + t] = lo;
-            scr.lmax[r * nt + t] = hi;
+            scr.lmin[t] = lo;
+            scr.lmax[t] = hi;
         }
-        scr.filled[t] = false;
-    }
-    // skipped tiles: every vertex is outside all levels
-    for t in 0..nt {
-        if scr.slot[t] == u32::MAX {
-            let tr = p.tiling.range(t);
-            let (g0, g1) = (tr.start >> p.gshift, ((tr.end - 1) >> p.gshift) + 1);
-            for r in 0..b {
-                scr.lmin[r * nt + t] = kl;
-                scr.lmax[r * nt + t] = kl;
-                scr.gmin[r * ng + g0..r * ng + g1].fill(kl);
-                scr.gmax[r * ng + g0..r * ng + g1].fill(kl);
-            }
-        }
-    }
-    // level rows of skipped tiles that faces of computed tiles touch
-    for &t in &active {
-        for &u in &p.tile_nb[t] {
-            let u = u as usize;
-            if scr.slot[u] == u32::MAX && !scr.filled[u] {
-                // all rows of the buffer, not only this block's: a later, larger block
-                // relies on `filled`
-                let ur = p.tiling.range(u);
-                for r in 0..scr.cap {
-                    scr.lv[r * n + ur.start..r * n + ur.end].fill(kl);
-                }
-                scr.filled[u] = true;
-            }
-        }
-    }
+        let clock2 = std::time::Instant::now();
+        st.dist_seconds += (clock2 - clock).as_secs_f64();
 
-    // 3. contours per source
-    st.dist_seconds = clock.elapsed().as_secs_f64();
-    let clock = std::time::Instant::now();
-    let per = params.per_level() * params.levels;
-    for r in 0..b {
         let c = &mut scr.contours;
         c.begin();
-        let lrow = &scr.lv[r * n..(r + 1) * n];
+        let lrow = &scr.lv[..];
         let drow = &scr.d[r * stride..(r + 1) * stride];
-        let lmin = &scr.lmin[r * nt..(r + 1) * nt];
-        let lmax = &scr.lmax[r * nt..(r + 1) * nt];
-        let gmin = &scr.gmin[r * ng..(r + 1) * ng];
-        let gmax = &scr.gmax[r * ng..(r + 1) * ng];
+        let (lmin, lmax, gmin, gmax) = (&scr.lmin, &scr.lmax, &scr.gmin, &scr.gmax);
         let slot = &scr.slot;
         let dv = |v: usize| drow[((slot[v >> shift] as usize) << shift) | (v & mask)];
+        let crossing = &mut scr.crossing;
         for &t in &active {
             let (mut lo, mut hi) = (lmin[t], lmax[t]);
             for &u in &p.tile_nb[t] {
@@ -783,12 +784,19 @@ fn process_block(job: BlockJob<'_>) -> StreamStats {
                 }
                 let fr: Range<usize> = p.group_off[g]..p.group_off[g + 1];
                 st.faces_visited += fr.len() as u64;
-                for f in &p.faces[fr] {
+                // the group's crossing faces first (branch-free), then their contours
+                let faces = &p.faces[fr];
+                let mut nc = 0;
+                for (i, f) in faces.iter().enumerate() {
+                    let [a, bb, cc] = f.v.map(|x| x as usize);
+                    let (la, lb, lc) = (lrow[a], lrow[bb], lrow[cc]);
+                    crossing[nc] = i as u32;
+                    nc += ((la != lb) | (lb != lc)) as usize;
+                }
+                for &i in &crossing[..nc] {
+                    let f = &faces[i as usize];
                     let [a, bb, cc] = f.v.map(|x| x as usize);
                     let l3 = [lrow[a], lrow[bb], lrow[cc]];
-                    if l3[0] == l3[1] && l3[1] == l3[2] {
-                        continue;
-                    }
                     c.add_face([a, bb, cc], f.e, l3, &dv, &p.xh, &p.xl);
                 }
             }
@@ -800,8 +808,8 @@ fn process_block(job: BlockJob<'_>) -> StreamStats {
             &mut out_h[r * per..(r + 1) * per],
             &mut out_l[r * per..(r + 1) * per],
         );
+        st.contour_seconds += clock2.elapsed().as_secs_f64();
     }
-    st.contour_seconds = clock.elapsed().as_secs_f64();
     st
 }
 

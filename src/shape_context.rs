@@ -257,31 +257,30 @@ impl Contours {
         self.pts.len()
     }
 
-    /// The index of the crossing point of edge `e` = (a, b) on level j is the returned base
-    /// plus `j − min(la, lb) − 1`; makes the edge's points on its first visit.
-    #[allow(clippy::too_many_arguments)]
+    /// The offset `o` of the crossing points of edge `e` = (a, b): its point on level j is
+    /// `pts[o + j]` (wrapping arithmetic; j ∈ min(la, lb)+1 ..= max(la, lb)). Makes the
+    /// edge's points on its first visit for the current source.
     #[inline(always)]
-    fn edge_points(
+    fn edge_offset(
         &mut self,
-        e: usize,
+        e: u32,
         (a, b): (usize, usize),
         (la, lb): (u8, u8),
         dist: &impl Fn(usize) -> f64,
-        xh: &[[f64; 3]],
-        xl: &[[f64; 3]],
+        (xh, xl): (&[[f64; 3]], &[[f64; 3]]),
     ) -> usize {
-        let first = self.pts.len();
-        let slot = &mut self.slots[e];
+        let lo = la.min(lb);
+        let slot = &mut self.slots[e as usize];
         if slot[0] == self.cur {
-            return slot[1] as usize;
+            return (slot[1] as usize).wrapping_sub(lo as usize + 1);
         }
+        let first = self.pts.len();
         *slot = [self.cur, first as u32];
         let (p, q) = if a < b { (a, b) } else { (b, a) };
         let (dp, dq) = (dist(p), dist(q));
         let (ph, qh, pl, ql) = (xh[p], xh[q], xl[p], xl[q]);
-        let mut j = la.min(lb) + 1;
         let hi = la.max(lb);
-        while j <= hi {
+        for j in lo + 1..hi + 1 {
             let t = self.levels[j as usize - 1];
             let s = (t - dp) / (dq - dp);
             self.pts.push(Point {
@@ -290,24 +289,8 @@ impl Contours {
                 cnt: 0.0,
                 lvl: j,
             });
-            j += 1;
         }
-        first
-    }
-
-    /// The index of the crossing point on level j of edge k of face `(v, e, lv)`.
-    #[inline(always)]
-    fn point(
-        &mut self,
-        j: u8,
-        k: usize,
-        (v, e, lv): ([usize; 3], [u32; 3], [u8; 3]),
-        dist: &impl Fn(usize) -> f64,
-        (xh, xl): (&[[f64; 3]], &[[f64; 3]]),
-    ) -> usize {
-        let k2 = if k == 2 { 0 } else { k + 1 };
-        let b = self.edge_points(e[k] as usize, (v[k], v[k2]), (lv[k], lv[k2]), dist, xh, xl);
-        b + (j - lv[k].min(lv[k2]) - 1) as usize
+        first.wrapping_sub(lo as usize + 1)
     }
 
     /// Adds the segments of one face for every level it crosses.
@@ -317,6 +300,9 @@ impl Contours {
     /// - `lv`    the level indices ℓ of its vertices
     /// - `dist`  the distance D(source, v) of a vertex (called only for new crossing edges)
     /// - `xh`, `xl`  #V by 3 positions of the two models (V and V^m)
+    ///
+    /// The points of the face's crossing edges are looked up (or made) once per face, the
+    /// two mixed edges of level min ℓ + 1 first (in edge order), then the third one.
     #[inline(always)]
     pub fn add_face(
         &mut self,
@@ -329,13 +315,27 @@ impl Contours {
     ) {
         let lo = lv[0].min(lv[1]).min(lv[2]);
         let hi = lv[0].max(lv[1]).max(lv[2]);
-        let mut j = lo + 1;
-        while j <= hi {
-            let mask =
-                (lv[0] < j) as usize | ((lv[1] < j) as usize) << 1 | ((lv[2] < j) as usize) << 2;
-            let (k0, k1) = MIXED[mask];
-            let p0 = self.point(j, k0 as usize, (v, e, lv), dist, (xh, xl));
-            let p1 = self.point(j, k1 as usize, (v, e, lv), dist, (xh, xl));
+        if lo == hi {
+            return;
+        }
+        let mixed = |j: u8| {
+            MIXED[(lv[0] < j) as usize | ((lv[1] < j) as usize) << 1 | ((lv[2] < j) as usize) << 2]
+        };
+        // offsets of the crossing edges' points, made in the order of their first use
+        let mut off = [0usize; 3];
+        let (k0, k1) = mixed(lo + 1);
+        let k2 = 3 - k0 - k1;
+        for k in [k0, k1, k2] {
+            let k = k as usize;
+            let kn = if k == 2 { 0 } else { k + 1 };
+            if lv[k] != lv[kn] {
+                off[k] = self.edge_offset(e[k], (v[k], v[kn]), (lv[k], lv[kn]), dist, (xh, xl));
+            }
+        }
+        for j in lo + 1..hi + 1 {
+            let (k0, k1) = mixed(j);
+            let p0 = off[k0 as usize].wrapping_add(j as usize);
+            let p1 = off[k1 as usize].wrapping_add(j as usize);
             let (a, b) = (self.pts[p0].p, self.pts[p1].p);
             let acc = &mut self.acc[j as usize - 1];
             let mut l = [0.0; 2];
@@ -354,7 +354,6 @@ impl Contours {
                 pt.w[1] += 0.5 * l[1];
                 pt.cnt += 1.0;
             }
-            j += 1;
         }
     }
 
