@@ -3,12 +3,12 @@
 //! vertex-permuted copy, local and global subspaces (`VARIANTS=orig,rot,perm`). With `DIFF=1`
 //! it instead compares the features and the k-means runs of the mesh and its rotated copy.
 use meshsal::Progress;
-use meshsal::descriptor::{feature_matrix, global_rows, local_rows};
+use meshsal::descriptor::{feature_matrix, local_rows};
 use meshsal::io::read_clean_mesh;
 use meshsal::linalg::Par;
 use meshsal::lowrank::rank::{RankParams, estimate_rank};
 use meshsal::mesh::generate::{demo, permute_vertices, similarity};
-use meshsal::saliency::{Params, RankChoice, saliency};
+use meshsal::saliency::{Params, RankChoice, Subspace, saliency, subspace_matrix};
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
@@ -100,19 +100,9 @@ fn main() {
         };
         let s = saliency(&m, &params, &Progress::hidden()).unwrap();
         let f = s.features.unwrap();
-        let x = feature_matrix(&f);
-        for (sub, rows) in [
-            (
-                "local",
-                local_rows(&params.shape_context, params.local_contours),
-            ),
-            (
-                "global",
-                global_rows(&params.shape_context, params.local_contours),
-            ),
-        ] {
-            let mut xs = x.subrows(rows.start, rows.len()).to_owned();
-            params.scaling.apply(xs.as_mut());
+        for subspace in [Subspace::Local, Subspace::Global] {
+            let sub = subspace.name();
+            let xs = subspace_matrix(&f, subspace, &params).unwrap();
             let mut counts = vec![];
             let t = std::time::Instant::now();
             for seed in 0..seeds {

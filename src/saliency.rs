@@ -15,7 +15,7 @@
 
 use crate::biharmonic::Embedding;
 use crate::descriptor::{self, Features, Scaling, StreamOptions, StreamStats, TwoLevel};
-use crate::linalg::{MatRef, Par, par_for_threads};
+use crate::linalg::{Mat, MatRef, Par, par_for_threads};
 use crate::lowrank::godec::{GodecParams, godec};
 use crate::lowrank::rank::{RankParams, estimate_rank, numerical_rank};
 use crate::lowrank::saliency_from_sparse;
@@ -85,6 +85,12 @@ pub struct Params {
     pub godec_power: usize,
     pub godec_iter_max: usize,
     pub godec_error_bound: f64,
+    /// GoDec's stall stop (our addition, [`crate::lowrank::godec`]): window w (default 10; 0 =
+    /// off, the literal `GoDec.m`) and the error's relative tolerance (default 0.01). README
+    /// "Defaults" gives the evidence: the saliency at the stop agrees with a 101-iteration run
+    /// about as closely as two 101-iteration runs with different seeds agree with each other.
+    pub godec_stall_window: usize,
+    pub godec_stall_tol: f64,
     /// The rank estimate (K = 50, δ = 0.1, stop at 1e-3 of the initial max Q).
     pub rank: RankParams,
     /// Seed of every random choice (BRP test matrices, k-means): same input, same output.
@@ -92,7 +98,9 @@ pub struct Params {
     /// Worker threads of the O(n²) stream (Dist + Cont): each thread owns whole source blocks,
     /// so the features do not depend on this number (bit for bit).
     pub threads: usize,
-    /// Threads of the dense stages (spectrum, Dmax, rank estimate, GoDec) as a faer `Par`.
+    /// Threads of the dense stages (spectrum, Dmax) as a faer `Par`. (The rank estimate and
+    /// GoDec use `threads`: they reduce over chunks fixed by the shape, so their results do not
+    /// depend on it; measured 1.5–1.6× faster with 2 threads on dinosaur, quiet machine.)
     /// Default 1: on the 2-vCPU machines of DESIGN.md §3 a second thread made them no faster
     /// (spectrum of dinosaur 6.8 → 9.2 s, GoDec at 28k columns 9.2 → 9.6 s, loaded machine,
     /// README "Performance"), and faer's threaded reductions round differently, which the
@@ -118,6 +126,8 @@ impl Default for Params {
             godec_power: 0,
             godec_iter_max: 100,
             godec_error_bound: 1e-3,
+            godec_stall_window: 10,
+            godec_stall_tol: 0.01,
             rank: RankParams::default(),
             seed: 0,
             threads: 1,
@@ -242,6 +252,8 @@ pub struct GodecSummary {
     /// ‖X − L − S‖_F / ‖X‖_F at the end.
     pub relative_error: f64,
     pub converged: bool,
+    /// Whether the stall stop ended it.
+    pub stalled: bool,
     /// Stored entries of S (≤ c).
     pub sparse_entries: usize,
 }
@@ -355,6 +367,8 @@ pub fn saliency(mesh: &TriMesh, params: &Params, progress: &Progress) -> Result<
     let rows_g = descriptor::global_rows(&params.shape_context, params.local_contours);
     let card = params.card_factor * n;
 
+    // The rank estimate and GoDec reduce over fixed chunks: identical for every thread count.
+    let lr_par = par_for_threads(params.threads);
     let t = Instant::now();
     let mut xl = x.subrows(rows_l.start, rows_l.len()).to_owned();
     params.scaling.apply(xl.as_mut());
@@ -363,7 +377,7 @@ pub fn saliency(mesh: &TriMesh, params: &Params, progress: &Progress) -> Result<
         params.rank_local,
         card,
         params,
-        par,
+        lr_par,
         progress,
         "local",
     )?;
@@ -380,7 +394,7 @@ pub fn saliency(mesh: &TriMesh, params: &Params, progress: &Progress) -> Result<
         params.rank_global,
         card,
         params,
-        par,
+        lr_par,
         progress,
         "global",
     )?;
@@ -461,6 +475,8 @@ fn decompose(
         power: params.godec_power,
         iter_max: params.godec_iter_max,
         error_bound: params.godec_error_bound,
+        stall_window: params.godec_stall_window,
+        stall_tol: params.godec_stall_tol,
         seed: params.seed,
         ..GodecParams::new(used.rank, card.min(x.nrows() * x.ncols()))
     };
@@ -471,6 +487,7 @@ fn decompose(
         iterations: res.iterations,
         relative_error: res.relative_error(),
         converged: res.converged,
+        stalled: res.stalled,
         sparse_entries: res.sparse.nnz(),
     };
     Ok((used, summary, s))
@@ -504,6 +521,32 @@ pub struct RankedSaliency {
     pub values: Vec<f64>,
 }
 
+/// The scaled matrix of one subspace (§3.3): rows `subspace` of the feature matrix of
+/// `features` (f^h, f^l of one component, #V by d each, raw), scaled by `params.scaling` — the
+/// matrix the rank estimate and GoDec (Eq. 5) see, #rows of the subspace by 2·#V.
+pub fn subspace_matrix(
+    features: &Features,
+    subspace: Subspace,
+    params: &Params,
+) -> Result<Mat<f64>> {
+    let rows = match subspace {
+        Subspace::Local => descriptor::local_rows(&params.shape_context, params.local_contours),
+        Subspace::Global => descriptor::global_rows(&params.shape_context, params.local_contours),
+    };
+    if rows.end > features.high.ncols() || rows.is_empty() {
+        return Err(Error::invalid(format!(
+            "the {} subspace (rows {rows:?}) does not fit features of width {}",
+            subspace.name(),
+            features.high.ncols()
+        )));
+    }
+    let x = descriptor::feature_matrix(features);
+    let mut xs = x.subrows(rows.start, rows.len()).to_owned();
+    drop(x);
+    params.scaling.apply(xs.as_mut());
+    Ok(xs)
+}
+
 /// GoDec (Eq. 5) and Eq. 7 / Eq. 8 on precomputed features, once per rank: the features, the
 /// feature matrix and its scaling are computed once, only the decomposition is repeated (the
 /// rank sweeps of the paper's Fig. 3).
@@ -531,22 +574,9 @@ pub fn saliency_at_ranks(
             features.low.ncols()
         )));
     }
-    let par = par_for_threads(params.dense_threads);
-    let rows = match subspace {
-        Subspace::Local => descriptor::local_rows(&params.shape_context, params.local_contours),
-        Subspace::Global => descriptor::global_rows(&params.shape_context, params.local_contours),
-    };
-    if rows.end > features.high.ncols() || rows.is_empty() {
-        return Err(Error::invalid(format!(
-            "the {} subspace (rows {rows:?}) does not fit features of width {}",
-            subspace.name(),
-            features.high.ncols()
-        )));
-    }
-    let x = descriptor::feature_matrix(features);
-    let mut xs = x.subrows(rows.start, rows.len()).to_owned();
-    drop(x);
-    params.scaling.apply(xs.as_mut());
+    // The rank estimate and GoDec reduce over fixed chunks: identical for every thread count.
+    let par = par_for_threads(params.threads);
+    let xs = subspace_matrix(features, subspace, params)?;
     let card = params.card_factor * n;
     ranks
         .iter()

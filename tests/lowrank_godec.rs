@@ -188,6 +188,47 @@ fn synthetic_noisy_meets_documented_bound() {
     }
 }
 
+/// The stall stop never ends a run whose error keeps falling (the noiseless instance converges
+/// to the 1e-3 bound exactly as without it), ends a run that only fluctuates (noise σ = 1e-3:
+/// the cap is reached without it) at a multiple of the window, with its error stalled, and the
+/// stopped run still meets the bounds of the full one.
+#[test]
+fn stall_stop_only_ends_fluctuating_runs() {
+    let (x, _, _, k) = synthetic(500, 400, 5, 0.05, 0.0, DATA_SEED);
+    let p = GodecParams::new(5, k);
+    let mut q = p.clone();
+    q.stall_window = 10;
+    let a = godec(x.as_ref(), &p, Par::Seq).unwrap();
+    let b = godec(x.as_ref(), &q, Par::Seq).unwrap();
+    assert!(a.converged && b.converged && !b.stalled);
+    assert!(same_result(&a, &b), "a converging run is not touched");
+
+    let (x, l0, s0, k) = synthetic(500, 400, 5, 0.05, 1e-3, DATA_SEED);
+    let mut p = GodecParams::new(5, k);
+    p.power = 1;
+    let mut q = p.clone();
+    q.stall_window = 10;
+    let full = godec(x.as_ref(), &p, Par::Seq).unwrap();
+    let short = godec(x.as_ref(), &q, Par::Seq).unwrap();
+    assert_eq!(full.iterations, 101);
+    assert!(!full.stalled);
+    assert!(short.stalled && !short.converged);
+    let it = short.iterations;
+    eprintln!("noisy, power 1: stall stop after {it} iterations");
+    assert!((30..101).contains(&it) && it % 10 == 0, "{it}");
+    // At the stop the error has stalled (the mean of the last window is not 1% below the one
+    // before), and the iterations up to it are those of the full run.
+    let mean = |s: &[f64]| s.iter().sum::<f64>() / s.len() as f64;
+    assert!(mean(&short.rmse[it - 10..it]) > 0.99 * mean(&short.rmse[it - 20..it - 10]));
+    assert_eq!(short.rmse[..], full.rmse[..it]);
+    let e = rel_err(short.low_rank.to_dense(Par::Seq).as_ref(), l0.as_ref());
+    let rc = recall(&short.sparse, &s0, k);
+    assert!(
+        e <= 2e-4 && rc >= 0.999,
+        "stopped run: relerr {e}, recall {rc}"
+    );
+}
+
 /// A literal dense port of `GoDec.m` (tall orientation, L accumulated, S rebuilt, same Gaussian
 /// draws as the library: Y0 = randn(short, r) column by column from ChaCha8(seed)).
 fn literal_godec(x: &Mat<f64>, p: &GodecParams) -> (Mat<f64>, Mat<f64>, Vec<f64>) {
@@ -377,6 +418,12 @@ fn edge_cases_and_bad_input() {
     let mut p = GodecParams::new(2, 5);
     p.error_bound = f64::NAN;
     assert!(godec(x.as_ref(), &p, Par::Seq).is_err());
+    for tol in [f64::NAN, -0.1, 1.0] {
+        let mut p = GodecParams::new(2, 5);
+        p.stall_window = 10;
+        p.stall_tol = tol;
+        assert_eq!(godec(x.as_ref(), &p, Par::Seq).unwrap_err().exit_code(), 2);
+    }
     // Ties: a matrix of many equal entries is handled and deterministic.
     let tie = Mat::<f64>::from_fn(8, 40, |i, j| ((i + j) % 3) as f64);
     let t1 = godec(tie.as_ref(), &GodecParams::new(1, 17), Par::Seq).unwrap();

@@ -1,8 +1,8 @@
 //! Determinism (issue 6 item 7): two runs of `meshsal saliency` on the same input write
 //! byte-identical files (timings.json compared without its seconds), and `--threads 1` and
-//! `--threads 2` agree bit for bit on every value file (`--threads` splits only the O(n²)
-//! stream, whose threads own whole source blocks; the dense stages run on
-//! `Params::dense_threads` = 1).
+//! `--threads 2` agree bit for bit on every value file (the O(n²) stream's threads own whole
+//! source blocks; the rank estimate and GoDec reduce over chunks fixed by the shape; the
+//! spectrum and Dmax run on `Params::dense_threads` = 1). Also: the GoDec stopping flags.
 
 use meshsal::io::npy::read_npy;
 use meshsal::mesh::generate::{bumpy_sphere, demo_bumps};
@@ -19,12 +19,17 @@ fn tmp_dir(test: &str) -> PathBuf {
 }
 
 fn saliency(mesh: &Path, out: &Path, threads: &str) {
+    saliency_with(mesh, out, &["--features", "--threads", threads]);
+}
+
+fn saliency_with(mesh: &Path, out: &Path, args: &[&str]) {
     let o = Command::new(env!("CARGO_BIN_EXE_meshsal"))
         .arg("saliency")
         .arg(mesh)
         .arg("-o")
         .arg(out)
-        .args(["--quiet", "--features", "--threads", threads])
+        .arg("--quiet")
+        .args(args)
         .output()
         .unwrap();
     assert_eq!(
@@ -118,4 +123,64 @@ fn runs_are_byte_identical_and_thread_count_independent() {
 
 fn json(bytes: &[u8]) -> serde_json::Value {
     serde_json::from_slice(bytes).unwrap()
+}
+
+/// `--godec-stall 0` is the literal `GoDec.m` loop (101 iterations on real features); the
+/// default stall stop ends at a multiple of 10 (or the cap); `--godec-iterations` caps it; bad
+/// values are usage errors (exit 2).
+#[test]
+fn godec_stopping_flags() {
+    let d = tmp_dir("saliency-godec-flags");
+    let m = bumpy_sphere(3, &demo_bumps());
+    let mesh = d.join("bumpy.obj");
+    std::fs::write(&mesh, obj_text(&m.vertices, &m.faces)).unwrap();
+    let godec = |dir: &Path| {
+        let t = json(&std::fs::read(dir.join("timings.json")).unwrap());
+        let c = &t["components"][0];
+        ["godec_local", "godec_global"].map(|k| {
+            (
+                c[k]["iterations"].as_u64().unwrap(),
+                c[k]["stalled"].as_bool().unwrap(),
+            )
+        })
+    };
+    let (lit, def, cap) = (d.join("literal"), d.join("default"), d.join("cap"));
+    saliency_with(&mesh, &lit, &["--godec-stall", "0"]);
+    saliency_with(&mesh, &def, &[]);
+    saliency_with(
+        &mesh,
+        &cap,
+        &["--godec-stall", "0", "--godec-iterations", "7"],
+    );
+    for (it, stalled) in godec(&lit) {
+        assert_eq!((it, stalled), (101, false), "literal loop");
+    }
+    for (it, stalled) in godec(&def) {
+        assert!(
+            (stalled && it % 10 == 0 && (30..=100).contains(&it)) || (!stalled && it == 101),
+            "default: {it} iterations, stalled {stalled}"
+        );
+    }
+    assert!(
+        godec(&def).iter().any(|g| g.1),
+        "the stall stop fires on real features"
+    );
+    for (it, stalled) in godec(&cap) {
+        assert_eq!((it, stalled), (7, false), "capped");
+    }
+    let t = json(&std::fs::read(def.join("timings.json")).unwrap());
+    assert_eq!(t["parameters"]["godec_stall_window"], 10);
+    for bad in [["--godec-iterations", "0"], ["--godec-stall", "x"]] {
+        let o = Command::new(env!("CARGO_BIN_EXE_meshsal"))
+            .arg("saliency")
+            .arg(&mesh)
+            .arg("-o")
+            .arg(d.join("bad"))
+            .arg("--quiet")
+            .args(bad)
+            .output()
+            .unwrap();
+        assert_eq!(o.status.code(), Some(2), "{bad:?}");
+        assert!(!d.join("bad").exists());
+    }
 }

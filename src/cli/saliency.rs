@@ -62,6 +62,14 @@ pub struct Args {
     /// Seed of GoDec's random projections and the rank estimate's k-means.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
+    /// GoDec iterations at most (Eq. 5; `GoDec.m`: 101).
+    #[arg(long, default_value_t = 101, value_parser = clap::value_parser!(u64).range(1..=100_000))]
+    pub godec_iterations: u64,
+    /// GoDec's stall stop: checked every W iterations from 3W on, it stops when the mean error
+    /// of the last W fell by less than 1% and S has settled (README "Defaults"); 0 runs to
+    /// --godec-iterations, as `GoDec.m` does on real features.
+    #[arg(long, default_value_t = 10)]
+    pub godec_stall: usize,
     /// Also write features.npy (#V by 322: the raw f^h then f^l of each vertex).
     #[arg(long)]
     pub features: bool,
@@ -161,6 +169,8 @@ pub fn run(args: &Args, ctx: &Ctx) -> Result<()> {
         rank_global: args.rank_global,
         scaling: args.scaling,
         seed: args.seed,
+        godec_iter_max: args.godec_iterations as usize - 1,
+        godec_stall_window: args.godec_stall,
         threads: ctx.threads,
         prune: !args.no_prune,
         keep_features: args.features,
@@ -325,6 +335,8 @@ fn write_timings(
             "godec_power": params.godec_power,
             "godec_iter_max": params.godec_iter_max,
             "godec_error_bound": params.godec_error_bound,
+            "godec_stall_window": params.godec_stall_window,
+            "godec_stall_tol": params.godec_stall_tol,
             "rank_clusters": params.rank.n_clusters,
             "rank_delta": params.rank.delta,
             "rank_stop_ratio": params.rank.stop_ratio,

@@ -15,6 +15,22 @@
 //!     L = L + T
 //! ```
 //!
+//! plus one stop of our own, off by default (`stall_window` 0), for iterates that no longer go
+//! anywhere. `GoDec.m`'s absolute bound is never reached on real feature matrices (their
+//! residual G is not small), and because the BRP draws a fresh test matrix every iteration the
+//! iterates then only fluctuate around a stationary state. Every `w = stall_window` iterations
+//! the *profile* of S is taken (Σ|S| per long-side column — Eq. 7/8 before the two columns of a
+//! vertex are added) and its Pearson correlation `c` with the profile w iterations earlier. The
+//! loop stops at a check (iteration ≥ 3w) when both
+//! - the error stalls: the mean rmse of the last w iterations is not `stall_tol` (relative)
+//!   below the mean of the w before, and
+//! - S stopped settling: `c` is not `stall_corr_tol` above the previous check's `c` (while S
+//!   still drifts towards its stationary state, successive profiles grow more alike; once there,
+//!   their correlation is that of independent samples and stays flat).
+//!
+//! A converging run (error falling) is never stopped. `examples/godec_iterations.rs` measures
+//! what the stop costs in saliency agreement (README "Defaults").
+//!
 //! on the tall orientation (the matrix is transposed when #rows < #cols, and transposed
 //! consistently — the oracle notes a sizing bug of the MATLAB code there). Here `n` is the short
 //! side, so Q is n × r.
@@ -70,6 +86,14 @@ pub struct GodecParams {
     pub error_bound: f64,
     /// Compare ‖X − L − S‖_F / ‖X‖_F with `error_bound` instead (default false).
     pub relative: bool,
+    /// w of the stall stop (module documentation; default 0 = off, as `GoDec.m`).
+    pub stall_window: usize,
+    /// Relative decrease of the windowed mean rmse below which the error counts as stalled
+    /// (default 0.01).
+    pub stall_tol: f64,
+    /// Increase of the successive-profile correlation below which S counts as settled
+    /// (default 1e-3).
+    pub stall_corr_tol: f64,
     /// Seed of the BRP's Gaussian test matrices.
     pub seed: u64,
     /// BRP (default) or exact SVD.
@@ -86,6 +110,9 @@ impl GodecParams {
             iter_max: 100,
             error_bound: 1e-3,
             relative: false,
+            stall_window: 0,
+            stall_tol: 0.01,
+            stall_corr_tol: 1e-3,
             seed: 0,
             lowrank: LowRankStep::Brp,
         }
@@ -105,8 +132,11 @@ pub struct GodecResult {
     pub rmse: Vec<f64>,
     /// ‖X‖_F.
     pub x_norm: f64,
-    /// Whether the error bound (rather than the iteration cap) stopped the loop.
+    /// Whether the error bound (rather than the iteration cap or the stall stop) stopped the
+    /// loop.
     pub converged: bool,
+    /// Whether the stall stop ended the loop.
+    pub stalled: bool,
     /// The number of factor columns used: min(rank, number of nonzero rows on the short side).
     pub rank_used: usize,
     /// Iterations whose sampled threshold bound was too high, so that the exact histogram
@@ -146,6 +176,18 @@ pub fn godec(x: MatRef<'_, f64>, params: &GodecParams, par: Par) -> Result<Godec
             "GoDec rank {} must be between 1 and min(rows, cols) = {}",
             params.rank,
             m.min(n)
+        )));
+    }
+    if !(params.stall_tol.is_finite() && params.stall_tol >= 0.0 && params.stall_tol < 1.0) {
+        return Err(Error::usage(format!(
+            "GoDec stall tolerance {} must lie in [0, 1)",
+            params.stall_tol
+        )));
+    }
+    if !(params.stall_corr_tol.is_finite() && params.stall_corr_tol >= 0.0) {
+        return Err(Error::usage(format!(
+            "GoDec stall correlation tolerance {} must be finite and >= 0",
+            params.stall_corr_tol
         )));
     }
     if !(params.error_bound.is_finite() && params.error_bound >= 0.0) {
@@ -323,6 +365,7 @@ struct RunOut {
     s: Sparse,
     rmse: Vec<f64>,
     converged: bool,
+    stalled: bool,
     fallbacks: usize,
 }
 
@@ -382,6 +425,7 @@ impl RunOut {
             x_norm: prob.norm,
             rmse: self.rmse,
             converged: self.converged,
+            stalled: self.stalled,
             rank_used: r,
             threshold_fallbacks: self.fallbacks,
         }
@@ -402,6 +446,7 @@ fn run(prob: &Problem<'_>, params: &GodecParams, par: Par) -> Result<RunOut> {
             s: Sparse::default(),
             rmse: vec![0.0],
             converged: params.error_bound > 0.0,
+            stalled: false,
             fallbacks: 0,
         });
     }
@@ -413,6 +458,8 @@ fn run(prob: &Problem<'_>, params: &GodecParams, par: Par) -> Result<RunOut> {
     let mut z = vec![0.0f64; r * nc];
     let mut rmse = Vec::new();
     let converged;
+    let mut stalled = false;
+    let mut watch = StallWatch::default();
     let mut q;
     let mut it = 1usize;
     let mut prev_key: Option<u64> = None;
@@ -473,6 +520,11 @@ fn run(prob: &Problem<'_>, params: &GodecParams, par: Par) -> Result<RunOut> {
             converged = stop_err;
             break;
         }
+        if watch.check(&rmse, &s, nc, params) {
+            converged = false;
+            stalled = true;
+            break;
+        }
         // Gram matrix of the next A = X − S: G0 − C − Cᵀ + S Sᵀ, with C = X Sᵀ accumulated in the
         // pass over the candidates and corrected for the rejected ones.
         let dcp = prob.dcp;
@@ -494,8 +546,65 @@ fn run(prob: &Problem<'_>, params: &GodecParams, par: Par) -> Result<RunOut> {
         s,
         rmse,
         converged,
+        stalled,
         fallbacks,
     })
+}
+
+/// The state of the stall stop (module documentation): the previous profile of S and the
+/// previous correlation of successive profiles.
+#[derive(Default)]
+struct StallWatch {
+    profile: Option<Vec<f64>>,
+    corr: Option<f64>,
+}
+
+impl StallWatch {
+    /// After `rmse.len()` iterations with sparse part `s` (`nc` long-side columns): whether the
+    /// stall stop ends the loop now. Does work only at multiples of the window.
+    fn check(&mut self, rmse: &[f64], s: &Sparse, nc: usize, params: &GodecParams) -> bool {
+        let (it, w) = (rmse.len(), params.stall_window);
+        if w == 0 || it % w != 0 {
+            return false;
+        }
+        let mut profile = vec![0.0f64; nc];
+        for (&i, &v) in s.idx.iter().zip(&s.val) {
+            profile[unpack(i).0] += v.abs();
+        }
+        let corr = self.profile.as_ref().map(|p| pearson(&profile, p));
+        let settled = match (corr, self.corr) {
+            (Some(c), Some(prev)) => c <= prev + params.stall_corr_tol,
+            _ => false,
+        };
+        let error_stalled = it >= 2 * w && {
+            let mean = |s: &[f64]| s.iter().sum::<f64>() / s.len() as f64;
+            mean(&rmse[it - w..]) > (1.0 - params.stall_tol) * mean(&rmse[it - 2 * w..it - w])
+        };
+        self.profile = Some(profile);
+        self.corr = corr;
+        settled && error_stalled
+    }
+}
+
+/// Pearson correlation of two equally long vectors; for a constant vector 1 if both are equal,
+/// else 0.
+fn pearson(a: &[f64], b: &[f64]) -> f64 {
+    let n = a.len() as f64;
+    let (ma, mb) = (a.iter().sum::<f64>() / n, b.iter().sum::<f64>() / n);
+    let (mut sab, mut saa, mut sbb) = (0.0, 0.0, 0.0);
+    for (x, y) in a.iter().zip(b) {
+        let (dx, dy) = (x - ma, y - mb);
+        sab += dx * dy;
+        saa += dx * dx;
+        sbb += dy * dy;
+    }
+    if saa > 0.0 && sbb > 0.0 {
+        sab / (saa * sbb).sqrt()
+    } else if a == b {
+        1.0
+    } else {
+        0.0
+    }
 }
 
 /// `G0 − C − Cᵀ + S Sᵀ`, exactly symmetric. `c` is column-major with leading dimension `ldc`.
