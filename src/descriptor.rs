@@ -16,11 +16,12 @@
 //!    `t_10 = Dmax/4` is skipped — its vertices are outside every contour. The target box
 //!    covers the tile's vertices AND their mesh neighbours, so every face that touches a
 //!    vertex inside t_10 has all three vertices in computed tiles (the border bookkeeping);
-//! 2. D² of the block against each remaining tile by one GEMM (`‖w_s‖² + ‖w_j‖² − 2 w_s·w_j`,
-//!    clamped at 0), and in the epilogue each vertex's level index ℓ = #{j : t_j ≤ d};
-//! 3. per source, the faces of the computed tiles, each visited once for all levels, skipping
-//!    faces whose three vertices share a level (and whole tiles whose neighbourhood does);
-//!    contours of both models at once ([`Contours`]).
+//! 2. −2 w_s·w_j of the block against each remaining tile by one GEMM;
+//! 3. per source: the epilogue on its row while the row is in cache — D² =
+//!    `‖w_s‖² + ‖w_j‖² − 2 w_s·w_j` clamped at 0, and each vertex's level index
+//!    ℓ = #{j : t_j ≤ d} — then the faces of the computed tiles, each visited once for all
+//!    levels, skipping faces whose three vertices share a level (and whole tiles or groups
+//!    whose neighbourhood does); contours of both models at once ([`Contours`]).
 //!
 //! The prune is exact: a skipped face cannot cross any level, and every computed distance is
 //! produced by the same GEMM call with or without the prune, so the output is bit-identical
