@@ -70,10 +70,13 @@ fn main() {
                 Ok(v) => v.parse().unwrap(),
                 Err(_) => estimate_rank(xs.as_ref(), &rp, Par::Seq).unwrap().rank,
             };
-            let run = |stall_window: usize, seed: u64| {
+            // GoDec with the stall window, seed and cap given: (saliency, iterations, seconds,
+            // final relative error).
+            let run = |stall_window: usize, seed: u64, iterations: usize| {
                 let gp = GodecParams {
                     seed,
                     stall_window,
+                    iter_max: iterations - 1,
                     ..GodecParams::new(r, params.card_factor * n)
                 };
                 let t = std::time::Instant::now();
@@ -82,19 +85,15 @@ fn main() {
                     saliency_from_sparse(&res.sparse).unwrap(),
                     res.iterations,
                     t.elapsed().as_secs_f64(),
+                    res.relative_error(),
                 )
             };
             if std::env::var("TRACE").is_ok() {
                 // Saliency every 10 iterations (seed 0): agreement with the previous check and
                 // with the final (101-iteration) state.
-                let sal = |iters: usize| {
-                    let gp = GodecParams {
-                        iter_max: iters - 1,
-                        ..GodecParams::new(r, params.card_factor * n)
-                    };
-                    let res = godec(xs.as_ref(), &gp, Par::rayon(2)).unwrap();
-                    let e = res.rmse.last().copied().unwrap() / res.x_norm;
-                    (saliency_from_sparse(&res.sparse).unwrap(), e)
+                let sal = |iterations: usize| {
+                    let (s, _, _, e) = run(0, 0, iterations);
+                    (s, e)
                 };
                 let (last, _) = sal(101);
                 let mut prev: Option<Vec<f64>> = None;
@@ -110,13 +109,13 @@ fn main() {
                 }
                 continue;
             }
-            let (reference, _, t_full) = run(0, 0);
+            let (reference, _, t_full, _) = run(0, 0, 101);
             let seeds = 1..=3u64;
             let (mut pa, mut oa, mut pb, mut ob, mut its, mut tb) =
                 (0.0, 0.0, 0.0, 0.0, vec![], 0.0);
             for seed in seeds.clone() {
-                let (full, _, _) = run(0, seed);
-                let (short, it, t) = run(window, seed);
+                let (full, _, _, _) = run(0, seed, 101);
+                let (short, it, t, _) = run(window, seed, 101);
                 pa += pearson(&full, &reference);
                 oa += top_overlap(&full, &reference, 0.1);
                 pb += pearson(&short, &reference);

@@ -8,12 +8,8 @@ use meshsal::linalg::Par;
 use meshsal::lowrank::godec::{GodecParams, godec};
 use meshsal::lowrank::rank::{RankParams, estimate_rank, numerical_rank};
 use meshsal::saliency::{Params, RankChoice, Subspace, saliency, subspace_matrix};
+use meshsal::stats::median;
 use std::time::Instant;
-
-fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(|a, b| a.partial_cmp(b).unwrap());
-    v[v.len() / 2]
-}
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
@@ -67,10 +63,10 @@ fn main() {
                 "{name:6} {par:?}: {}x{} rank {rank}: estimate_rank {:.3} s ({kit} Lloyd iterations; of which numerical_rank {:.3} s), godec {:.3} s ({iters} it, {:.2} ms/it)",
                 xs.nrows(),
                 xs.ncols(),
-                median(te),
-                median(tn),
-                median(tg.clone()),
-                1e3 * median(tg) / iters as f64
+                median(&mut te),
+                median(&mut tn),
+                median(&mut tg),
+                1e3 * median(&mut tg) / iters as f64
             );
         }
     }

@@ -11,6 +11,7 @@ use meshsal::mesh::generate::{icosphere, loop_subdivide};
 use meshsal::render::View;
 use meshsal::render::colormap::{self, Colormap};
 use meshsal::render::raster::{Colors, RenderOptions, Renderer};
+use meshsal::stats::median;
 use std::time::Instant;
 
 /// CPU seconds (user + system, all threads) of this process so far, from /proc (Linux).
@@ -45,11 +46,6 @@ fn rippled_torus(nu: usize, nv: usize) -> TriMesh {
         }
     }
     TriMesh::new(v, f)
-}
-
-fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(f64::total_cmp);
-    v[v.len() / 2]
 }
 
 fn main() {
@@ -118,14 +114,14 @@ fn main() {
         let cpu = if cpu.is_empty() {
             "n/a".to_string()
         } else {
-            format!("{:.2}", median(cpu))
+            format!("{:.2}", median(&mut cpu))
         };
         println!(
             "| {name} | {} | {:.3} | {cpu} | {:.3} | {:.3} |",
             mesh.n_faces(),
-            median(plain),
-            median(scalar),
-            median(png)
+            median(&mut plain),
+            median(&mut scalar),
+            median(&mut png)
         );
     }
 }

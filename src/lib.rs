@@ -29,6 +29,7 @@ pub mod segmentation;
 pub mod shape_context;
 pub mod smoothing;
 pub mod spectrum;
+pub mod stats;
 pub mod testdata;
 
 pub use error::{Error, ErrorKind, Result};

@@ -23,8 +23,9 @@ use crate::mesh::TriMesh;
 use crate::mesh::topology::components;
 use crate::shape_context::ShapeContextParams;
 use crate::spectrum::{EigenSolver, SpectrumReport, lowfreq};
+pub use crate::stats::{pearson, top_overlap};
 use crate::{Error, Progress, Result, operators};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::str::FromStr;
 use std::time::Instant;
 
@@ -209,7 +210,7 @@ pub fn estimate_cost(n: usize, m: usize, threads: usize) -> CostEstimate {
 }
 
 /// Seconds per stage, as the columns of the paper's Table 1 (plus the total).
-#[derive(Clone, Copy, Debug, Default, Serialize)]
+#[derive(Clone, Copy, Debug, Default, Serialize, Deserialize)]
 pub struct StageTimes {
     pub exp: f64,
     pub dist: f64,
@@ -763,48 +764,6 @@ pub fn saliency_mesh(mesh: &TriMesh, params: &Params, progress: &Progress) -> Re
         components: out,
         times,
     })
-}
-
-/// Pearson correlation of two equally long samples (0 when either is constant).
-pub fn pearson(a: &[f64], b: &[f64]) -> f64 {
-    let n = a.len().min(b.len());
-    if n == 0 {
-        return 0.0;
-    }
-    let ma = a[..n].iter().sum::<f64>() / n as f64;
-    let mb = b[..n].iter().sum::<f64>() / n as f64;
-    let (mut sab, mut saa, mut sbb) = (0.0, 0.0, 0.0);
-    for i in 0..n {
-        let (x, y) = (a[i] - ma, b[i] - mb);
-        sab += x * y;
-        saa += x * x;
-        sbb += y * y;
-    }
-    if saa > 0.0 && sbb > 0.0 {
-        sab / (saa * sbb).sqrt()
-    } else {
-        0.0
-    }
-}
-
-/// Share of the top-`frac` vertices of `a` that are also among the top-`frac` of `b`.
-pub fn top_overlap(a: &[f64], b: &[f64], frac: f64) -> f64 {
-    let n = a.len().min(b.len());
-    let k = ((n as f64 * frac).round() as usize).clamp(1, n.max(1));
-    if n == 0 {
-        return 0.0;
-    }
-    let top = |x: &[f64]| {
-        let mut idx: Vec<usize> = (0..n).collect();
-        idx.sort_by(|&i, &j| x[j].total_cmp(&x[i]).then(i.cmp(&j)));
-        let mut mark = vec![false; n];
-        for &i in &idx[..k] {
-            mark[i] = true;
-        }
-        mark
-    };
-    let (ta, tb) = (top(a), top(b));
-    (0..n).filter(|&i| ta[i] && tb[i]).count() as f64 / k as f64
 }
 
 #[cfg(test)]

@@ -13,7 +13,8 @@ use meshsal::io::{self, atomic};
 use meshsal::linalg::{Mat, matmul, par_for_threads};
 use meshsal::mesh::clean::clean;
 use meshsal::render::plot::{Point, loglog};
-use meshsal::saliency::{Params, saliency_mesh};
+use meshsal::saliency::{Params, StageTimes, saliency_mesh};
+use meshsal::stats::median;
 use meshsal::{Error, ErrorKind, Result};
 use serde::{Deserialize, Serialize};
 use serde_json::json;
@@ -76,13 +77,10 @@ pub struct RunRecord {
     pub faces: usize,
     /// Seconds to read and clean the file (not part of Table 1).
     pub load: f64,
-    pub exp: f64,
-    pub dist: f64,
-    pub cont: f64,
-    pub loc: f64,
-    pub glo: f64,
-    /// The pipeline's wall time (Exp … Glo and the glue between them).
-    pub total: f64,
+    /// Exp … Glo, and as `total` the pipeline's wall time (the stages and the glue between
+    /// them).
+    #[serde(flatten)]
+    pub times: StageTimes,
     /// Source-block × target-tile pairs, and those whose distances were computed.
     pub tile_pairs: u64,
     pub tile_pairs_computed: u64,
@@ -139,12 +137,7 @@ pub fn run_child(args: &RunArgs, ctx: &Ctx) -> Result<()> {
         n: cm.mesh.n_vertices(),
         faces: cm.mesh.n_faces(),
         load,
-        exp: sal.times.exp,
-        dist: sal.times.dist,
-        cont: sal.times.cont,
-        loc: sal.times.loc,
-        glo: sal.times.glo,
-        total,
+        times: StageTimes { total, ..sal.times },
         tile_pairs: 0,
         tile_pairs_computed: 0,
         gemm_flop: 0.0,
@@ -199,32 +192,14 @@ pub fn gemm_rate(dims: usize, threads: usize) -> f64 {
     flop / secs.iter().copied().fold(f64::INFINITY, f64::min)
 }
 
-/// Median of a non-empty sample (mean of the middle two for an even count).
-pub fn median(x: &mut [f64]) -> f64 {
-    x.sort_by(f64::total_cmp);
-    let n = x.len();
-    if n == 0 {
-        return f64::NAN;
-    }
-    if n % 2 == 1 {
-        x[n / 2]
-    } else {
-        0.5 * (x[n / 2 - 1] + x[n / 2])
-    }
-}
-
 /// One table row: medians over the runs.
 #[derive(Clone, Debug, Serialize)]
 struct Row {
     mesh: String,
     n: usize,
     faces: usize,
-    exp: f64,
-    dist: f64,
-    cont: f64,
-    loc: f64,
-    glo: f64,
-    total: f64,
+    #[serde(flatten)]
+    times: StageTimes,
     peak_rss_mib: f64,
     cpu: f64,
     tiles_skipped: f64,
@@ -333,12 +308,14 @@ fn summarize(mesh: &Path, runs: Vec<RunRecord>, rate: f64) -> Row {
             .unwrap_or_else(|| mesh.display().to_string()),
         n: r0.n,
         faces: r0.faces,
-        exp: med(&|r| r.exp),
-        dist: med(&|r| r.dist),
-        cont: med(&|r| r.cont),
-        loc: med(&|r| r.loc),
-        glo: med(&|r| r.glo),
-        total: med(&|r| r.total),
+        times: StageTimes {
+            exp: med(&|r| r.times.exp),
+            dist: med(&|r| r.times.dist),
+            cont: med(&|r| r.times.cont),
+            loc: med(&|r| r.times.loc),
+            glo: med(&|r| r.times.glo),
+            total: med(&|r| r.times.total),
+        },
         peak_rss_mib: med(&|r| r.peak_rss as f64) / (1024.0 * 1024.0),
         cpu: med(&|r| r.cpu),
         tiles_skipped: if r0.tile_pairs == 0 {
@@ -360,17 +337,17 @@ fn markdown(rows: &[Row], args: &Args, ctx: &Ctx, rate: f64, load: Option<[f64; 
             "| {} | {} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | **{:.2}** | {:.2} | {:.0} | {:.1}% | {:.2} | {:.2} |\n",
             r.mesh,
             r.n,
-            r.exp,
-            r.dist,
-            r.cont,
-            r.loc,
-            r.glo,
-            r.total,
+            r.times.exp,
+            r.times.dist,
+            r.times.cont,
+            r.times.loc,
+            r.times.glo,
+            r.times.total,
             r.cpu,
             r.peak_rss_mib,
             100.0 * r.tiles_skipped,
             r.gemm_floor,
-            (r.dist + r.cont) / r.gemm_floor,
+            (r.times.dist + r.times.cont) / r.gemm_floor,
         );
     }
     s += "\nThe paper's Table 1 (3.5 GHz Intel i7, seconds):\n\n";
@@ -432,7 +409,7 @@ pub fn run(args: &Args, ctx: &Ctx) -> Result<()> {
                 k + 1,
                 args.runs,
                 r.n,
-                r.total,
+                r.times.total,
                 r.peak_rss as f64 / (1024.0 * 1024.0)
             ));
             runs.push(r);
@@ -445,7 +422,7 @@ pub fn run(args: &Args, ctx: &Ctx) -> Result<()> {
             .iter()
             .map(|r| Point {
                 x: r.n as f64,
-                y: r.total,
+                y: r.times.total,
                 label: r
                     .mesh
                     .rsplit_once('.')

@@ -571,7 +571,10 @@ impl StallWatch {
         for (&i, &v) in s.idx.iter().zip(&s.val) {
             profile[unpack(i).0] += v.abs();
         }
-        let corr = self.profile.as_ref().map(|p| pearson(&profile, p));
+        let corr = self
+            .profile
+            .as_ref()
+            .map(|p| crate::stats::pearson(&profile, p));
         let settled = match (corr, self.corr) {
             (Some(c), Some(prev)) => c <= prev + params.stall_corr_tol,
             _ => false,
@@ -583,27 +586,6 @@ impl StallWatch {
         self.profile = Some(profile);
         self.corr = corr;
         settled && error_stalled
-    }
-}
-
-/// Pearson correlation of two equally long vectors; for a constant vector 1 if both are equal,
-/// else 0.
-fn pearson(a: &[f64], b: &[f64]) -> f64 {
-    let n = a.len() as f64;
-    let (ma, mb) = (a.iter().sum::<f64>() / n, b.iter().sum::<f64>() / n);
-    let (mut sab, mut saa, mut sbb) = (0.0, 0.0, 0.0);
-    for (x, y) in a.iter().zip(b) {
-        let (dx, dy) = (x - ma, y - mb);
-        sab += dx * dy;
-        saa += dx * dx;
-        sbb += dy * dy;
-    }
-    if saa > 0.0 && sbb > 0.0 {
-        sab / (saa * sbb).sqrt()
-    } else if a == b {
-        1.0
-    } else {
-        0.0
     }
 }
 
