@@ -1,6 +1,6 @@
 //! Properties of the eigensolver that hold on any mesh: clamping on tiny meshes, one null pair
 //! per connected component, invariance under vertex permutation and scaling, determinism,
-//! agreement of the solver variants, and errors instead of panics on bad input.
+//! agreement of the solver variants, bit-identical results for 1 and 2 threads, and errors instead of panics on bad input.
 
 use meshsal::linalg::Par;
 use meshsal::mesh::generate::icosphere;
@@ -154,6 +154,40 @@ fn permutation_scaling_determinism_and_variants() {
     .unwrap();
     assert_eq!(sd.report.method, "dense");
     assert!(max_rel_diff(&sd.values, &s.values) < 1e-9);
+}
+
+/// The thread count does not change a single bit: the orthogonalization's products run over
+/// row chunks fixed by n with their partials added in order, the solves split columns, and the
+/// check works column by column. 10242 vertices = 10 row chunks; block 4 (the fused kernel)
+/// and 8, lagged and not.
+#[test]
+fn one_and_two_threads_give_the_same_bits() {
+    let m = meshsal::mesh::generate::bumpy_sphere(5, &meshsal::mesh::generate::demo_bumps());
+    let (l, mass) = (cotan_laplacian(&m), mass_voronoi(&m));
+    for opts in [
+        EigsOptions::default(),
+        EigsOptions {
+            block: 8,
+            ..Default::default()
+        },
+        EigsOptions {
+            lagged: false,
+            ..Default::default()
+        },
+    ] {
+        let run = |par| {
+            EigenSolver::with_options(opts, par)
+                .eigs(&l, &mass, 80, &Progress::hidden())
+                .unwrap()
+        };
+        let (s1, s2) = (run(Par::Seq), run(Par::rayon(2)));
+        assert_eq!(s1.report.method, "krylov-schur");
+        assert_eq!(s1.values, s2.values, "{opts:?}");
+        assert!(s1.vectors == s2.vectors, "{opts:?}");
+        assert_eq!(s1.report.orth_err, s2.report.orth_err);
+        assert_eq!(s1.report.max_rel_residual, s2.report.max_rel_residual);
+        assert_eq!(s1.report.n_matvec, s2.report.n_matvec);
+    }
 }
 
 #[test]

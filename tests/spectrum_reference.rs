@@ -5,6 +5,8 @@
 //! - the mean curvature of V^m (its own L, M, normals) within 1e-9 of its largest magnitude on
 //!   the reference's V^m, and within 1e-7 end to end (ill-conditioned on decimated meshes).
 //!
+//! On dinosaur (14k vertices, 14 row chunks) also: 1 and 2 threads give the same bits.
+//!
 //! The reference meshes have no duplicate vertices: compared in file order.
 
 use meshsal::Progress;
@@ -16,7 +18,7 @@ use meshsal::operators::{cotan_laplacian, mass_voronoi, mean_curvature};
 use meshsal::spectrum::{eigs, lowfreq};
 use meshsal::testdata::{reference_dir, shared_mesh, shared_or_skip};
 
-fn check_case(case: &str, file: &str) {
+fn check_case(case: &str, file: &str, threads_check: bool) {
     let mesh = read_mesh(&shared_mesh(file).unwrap()).unwrap();
     let dir = reference_dir(case).unwrap();
     let n = mesh.n_vertices();
@@ -31,6 +33,19 @@ fn check_case(case: &str, file: &str) {
     assert_eq!(s.values.len(), 200);
     assert_eq!(s.vectors.nrows(), n);
     assert_eq!(r.n_null, 1);
+    if threads_check {
+        // two threads: the same bits (row chunks fixed by n, partials added in order)
+        let s2 = eigs(&l, &mass, 200, Par::rayon(2), &Progress::hidden()).unwrap();
+        eprintln!("{case}: 2 threads {:.3} s", s2.report.seconds.total);
+        assert_eq!(s2.values, s.values, "{case}: 2 threads changed the eigenvalues");
+        assert!(
+            s2.vectors == s.vectors,
+            "{case}: 2 threads changed the eigenvectors"
+        );
+        assert_eq!(s2.report.orth_err, r.orth_err);
+        assert_eq!(s2.report.max_rel_residual, r.max_rel_residual);
+        assert_eq!(s2.report.inertia_count, r.inertia_count);
+    }
 
     let (_, ev) = read_npy(&dir.join("evals.npy")).unwrap();
     let worst = (1..200)
@@ -96,20 +111,20 @@ fn check_case(case: &str, file: &str) {
 #[test]
 fn fertility_matches_the_reference() {
     if shared_or_skip("fertility_matches_the_reference").is_some() {
-        check_case("fertility", "fertility.off");
+        check_case("fertility", "fertility.off", false);
     }
 }
 
 #[test]
 fn max_planck_matches_the_reference() {
     if shared_or_skip("max_planck_matches_the_reference").is_some() {
-        check_case("max-planck", "max-planck-decimated.obj");
+        check_case("max-planck", "max-planck-decimated.obj", false);
     }
 }
 
 #[test]
 fn dinosaur_matches_the_reference() {
     if shared_or_skip("dinosaur_matches_the_reference").is_some() {
-        check_case("dinosaur", "dinosaur.obj");
+        check_case("dinosaur", "dinosaur.obj", true);
     }
 }

@@ -6,6 +6,7 @@
 //! - [`sparse`]: the CSC [`SparseMatrix`], products with dense blocks, the reusable
 //!   [`Cholesky`] solver.
 
+pub mod rows;
 pub mod sparse;
 mod supernodal;
 

@@ -321,6 +321,15 @@ impl Cholesky {
     ///
     /// Panics if `rhs.nrows() != n` (a programming error).
     pub fn solve_in_place(&self, rhs: MatMut<'_, f64>) {
+        self.solve_in_place_par(rhs, self.par)
+    }
+
+    /// [`Cholesky::solve_in_place`] with explicit parallelism: under `Par::Rayon` the
+    /// right-hand sides are split into groups (at least two when there are two or more
+    /// columns) solved concurrently. Each column's arithmetic does not depend on the group it
+    /// is solved in (the row-major kernel works lane by lane, without fused multiply-adds),
+    /// so the result is bit-identical for every `par`.
+    pub fn solve_in_place_par(&self, rhs: MatMut<'_, f64>, par: Par) {
         let mut rhs = rhs;
         assert_eq!(
             rhs.nrows(),
@@ -335,19 +344,37 @@ impl Cholesky {
         let Some(plan) = &self.plan else {
             return self.solve_in_place_faer(rhs);
         };
-        let mut buf = vec![0.0; n * k.min(8)];
+        // widest group: 8, or under Rayon the largest power of two ≤ ⌈k/2⌉ (two groups)
+        let cap = match par {
+            Par::Seq => 8,
+            Par::Rayon(_) => {
+                let half = k.div_ceil(2);
+                [8usize, 4, 2, 1].into_iter().find(|&w| w <= half).unwrap_or(1)
+            }
+        };
+        let mut groups = Vec::new();
         let mut c0 = 0;
         while c0 < k {
-            let w = match k - c0 {
-                r if r >= 8 => 8,
-                r if r >= 4 => 4,
-                r if r >= 2 => 2,
-                _ => 1,
-            };
-            let x = &mut buf[..n * w];
+            let w = [8usize, 4, 2, 1]
+                .into_iter()
+                .find(|&w| w <= cap && w <= k - c0)
+                .unwrap_or(1);
+            groups.push(w);
+            c0 += w;
+        }
+        let mut views = Vec::with_capacity(groups.len());
+        let mut rest = rhs.rb_mut();
+        for &w in &groups {
+            let (head, tail) = rest.split_at_col_mut(w);
+            views.push(head);
+            rest = tail;
+        }
+        let solve_group = |mut x_cols: MatMut<'_, f64>| {
+            let w = x_cols.ncols();
+            let mut x = vec![0.0; n * w];
             // gather into pivot order, row-major
             for c in 0..w {
-                let col = rhs.rb().col(c0 + c);
+                let col = x_cols.rb().col(c);
                 match &self.perm {
                     Some(p) => {
                         for (i, &pi) in p.iter().enumerate() {
@@ -361,9 +388,9 @@ impl Cholesky {
                     }
                 }
             }
-            super::supernodal::solve_row_major(plan, &self.values, x, w);
+            super::supernodal::solve_row_major(plan, &self.values, &mut x, w);
             for c in 0..w {
-                let mut col = rhs.rb_mut().col_mut(c0 + c);
+                let mut col = x_cols.rb_mut().col_mut(c);
                 match &self.perm {
                     Some(p) => {
                         for (i, &pi) in p.iter().enumerate() {
@@ -377,7 +404,13 @@ impl Cholesky {
                     }
                 }
             }
-            c0 += w;
+        };
+        match par {
+            Par::Rayon(_) if views.len() > 1 => {
+                use rayon::prelude::*;
+                views.into_par_iter().for_each(solve_group);
+            }
+            _ => views.into_iter().for_each(solve_group),
         }
     }
 

@@ -14,7 +14,9 @@
 //! every inner operation is a `B`-wide fused multiply-add. Compiled for AVX2+FMA and for the
 //! baseline, chosen at run time; widths B = 4 and 8.
 
-use crate::linalg::{MatMut, MatRef, Reborrow, ReborrowMut};
+use crate::linalg::rows::{row_chunks, split_rows};
+use crate::linalg::{MatMut, MatRef, Par, Reborrow, ReborrowMut};
+use rayon::prelude::*;
 
 /// Rows per chunk: 128 rows × up to ~420 columns × 8 B ≈ 430 KB, within a 512 KB L2.
 const CHUNK: usize = 128;
@@ -334,8 +336,68 @@ unsafe fn fused_avx2_b4(
     }
 }
 
+/// One chunk of rows through the kernel: `g` (row-major j0 × B) accumulates.
+type ChunkKernel<const B: usize> = fn(
+    MatRef<'_, f64>,
+    usize,
+    usize,
+    &[[f64; B]],
+    &[[f64; B]],
+    MatMut<'_, f64>,
+    MatMut<'_, f64>,
+    &mut [[f64; B]],
+);
+
+fn kernel_b4(
+    v: MatRef<'_, f64>,
+    j0: usize,
+    a: usize,
+    cq: &[[f64; 4]],
+    dw: &[[f64; 4]],
+    q: MatMut<'_, f64>,
+    w: MatMut<'_, f64>,
+    g: &mut [[f64; 4]],
+) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+        {
+            // SAFETY: the CPU supports AVX2 and FMA (checked just above).
+            unsafe { fused_avx2_b4(v, j0, a, cq, dw, q, w, g) };
+            return;
+        }
+    }
+    fused_body::<4, false>(v, j0, a, cq, dw, q, w, g)
+}
+
+fn kernel_generic<const B: usize>(
+    v: MatRef<'_, f64>,
+    j0: usize,
+    a: usize,
+    cq: &[[f64; B]],
+    dw: &[[f64; B]],
+    q: MatMut<'_, f64>,
+    w: MatMut<'_, f64>,
+    g: &mut [[f64; B]],
+) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+        {
+            // SAFETY: the CPU supports AVX2 and FMA (checked just above).
+            unsafe { fused_avx2::<B>(v, j0, a, cq, dw, q, w, g) };
+            return;
+        }
+    }
+    fused_body::<B, false>(v, j0, a, cq, dw, q, w, g)
+}
+
+/// The pass over the row chunks of [`row_chunks`]`(#n)` (fixed by #n alone), in parallel
+/// under `Par::Rayon`; each chunk's projection starts from zero and the partials are added in
+/// chunk order, so `g` is identical for every thread count.
 #[allow(clippy::too_many_arguments)]
 fn fused_width<const B: usize>(
+    kernel: ChunkKernel<B>,
     v: MatRef<'_, f64>,
     j0: usize,
     cq: MatRef<'_, f64>,
@@ -343,6 +405,7 @@ fn fused_width<const B: usize>(
     q: MatMut<'_, f64>,
     w: MatMut<'_, f64>,
     mut g: MatMut<'_, f64>,
+    par: Par,
 ) {
     let a = cq.nrows();
     let rows = |m: MatRef<'_, f64>| -> Vec<[f64; B]> {
@@ -351,38 +414,26 @@ fn fused_width<const B: usize>(
             .collect()
     };
     let (cq, dw) = (rows(cq), rows(dw));
-    let mut gr = vec![[0.0f64; B]; j0];
-    #[cfg(target_arch = "x86_64")]
-    {
-        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
-        {
-            if B == 4 {
-                let cq4: Vec<[f64; 4]> = cq.iter().map(|r| std::array::from_fn(|k| r[k])).collect();
-                let dw4: Vec<[f64; 4]> = dw.iter().map(|r| std::array::from_fn(|k| r[k])).collect();
-                let mut g4 = vec![[0.0f64; 4]; j0];
-                // SAFETY: the CPU supports AVX2 and FMA (checked just above).
-                unsafe { fused_avx2_b4(v, j0, a, &cq4, &dw4, q, w, &mut g4) };
-                for (i, row) in g4.iter().enumerate() {
-                    for k in 0..4 {
-                        g[(i, k)] = row[k];
-                    }
-                }
-                return;
-            }
-            // SAFETY: the CPU supports AVX2 and FMA (checked just above).
-            unsafe { fused_avx2::<B>(v, j0, a, &cq, &dw, q, w, &mut gr) };
-            for (i, row) in gr.iter().enumerate() {
-                for k in 0..B {
-                    g[(i, k)] = row[k];
-                }
-            }
-            return;
-        }
-    }
-    fused_body::<B, false>(v, j0, a, &cq, &dw, q, w, &mut gr);
-    for (i, row) in gr.iter().enumerate() {
+    let chunks = row_chunks(v.nrows());
+    let qs = split_rows(q, &chunks);
+    let ws = split_rows(w, &chunks);
+    let run = |(c, (qc, wc)): (usize, (MatMut<'_, f64>, MatMut<'_, f64>))| -> Vec<[f64; B]> {
+        let (r0, r1) = chunks[c];
+        let mut gr = vec![[0.0f64; B]; j0];
+        kernel(v.subrows(r0, r1 - r0), j0, a, &cq, &dw, qc, wc, &mut gr);
+        gr
+    };
+    let parts: Vec<Vec<[f64; B]>> = match par {
+        Par::Seq => qs.into_iter().zip(ws).enumerate().map(run).collect(),
+        Par::Rayon(_) => qs.into_par_iter().zip(ws).enumerate().map(run).collect(),
+    };
+    for i in 0..j0 {
         for k in 0..B {
-            g[(i, k)] = row[k];
+            let mut s = 0.0;
+            for p in &parts {
+                s += p[i][k];
+            }
+            g[(i, k)] = s;
         }
     }
 }
@@ -394,6 +445,8 @@ pub fn supported(b: usize) -> bool {
 
 /// The fused pass (module docs). Shapes: `v` #n by ≥ j0 (column-major, contiguous columns),
 /// `cq` a by b, `dw` (a+b) by b with a+b ≤ j0, `q` and `w` #n by b, `g` j0 by b (overwritten).
+/// Row chunks run in parallel under `Par::Rayon`; the result is the same for every `par`.
+#[allow(clippy::too_many_arguments)]
 pub fn fused_correct_project(
     v: MatRef<'_, f64>,
     j0: usize,
@@ -402,12 +455,13 @@ pub fn fused_correct_project(
     q: MatMut<'_, f64>,
     w: MatMut<'_, f64>,
     g: MatMut<'_, f64>,
+    par: Par,
 ) {
     let b = q.ncols();
     debug_assert!(dw.nrows() <= j0 && cq.nrows() <= dw.nrows());
     match b {
-        4 => fused_width::<4>(v, j0, cq, dw, q, w, g),
-        8 => fused_width::<8>(v, j0, cq, dw, q, w, g),
+        4 => fused_width::<4>(kernel_b4, v, j0, cq, dw, q, w, g, par),
+        8 => fused_width::<8>(kernel_generic::<8>, v, j0, cq, dw, q, w, g, par),
         _ => panic!("fused_correct_project: unsupported block width {b}"),
     }
 }
@@ -423,6 +477,8 @@ mod tests {
             (300usize, 37usize, 21usize, 4usize),
             (1000, 64, 56, 8),
             (129, 9, 0, 4),
+            (3000, 41, 33, 4),
+            (2500, 30, 22, 8),
         ] {
             let v = Mat::from_fn(n, j0 + 2 * b, |i, j| {
                 (((i * 13 + j * 7) % 17) as f64 - 8.0) / 9.0
@@ -431,23 +487,30 @@ mod tests {
             let dw = Mat::from_fn(a + b, b, |i, j| ((3 * i + j) % 7) as f64 * 0.01);
             let q0 = Mat::from_fn(n, b, |i, j| ((i * 3 + j) % 11) as f64);
             let w0 = Mat::from_fn(n, b, |i, j| ((i * 5 + j) % 13) as f64);
-            let (mut q, mut w) = (q0.clone(), w0.clone());
-            let mut g = Mat::<f64>::zeros(j0, b);
-            fused_correct_project(
-                v.as_ref(),
-                j0,
-                cq.as_ref(),
-                dw.as_ref(),
-                q.as_mut(),
-                w.as_mut(),
-                g.as_mut(),
-            );
-            let qe = &q0 - v.as_ref().subcols(0, a) * &cq;
-            let we = &w0 - v.as_ref().subcols(0, a + b) * &dw;
-            let ge = v.as_ref().subcols(0, j0).transpose() * &we;
-            assert!((&q - &qe).norm_max() < 1e-10);
-            assert!((&w - &we).norm_max() < 1e-10);
-            assert!((&g - &ge).norm_max() < 1e-9 * ge.norm_max().max(1.0));
+            let mut outs = Vec::new();
+            for par in [Par::Seq, Par::rayon(2)] {
+                let (mut q, mut w) = (q0.clone(), w0.clone());
+                let mut g = Mat::<f64>::zeros(j0, b);
+                fused_correct_project(
+                    v.as_ref(),
+                    j0,
+                    cq.as_ref(),
+                    dw.as_ref(),
+                    q.as_mut(),
+                    w.as_mut(),
+                    g.as_mut(),
+                    par,
+                );
+                let qe = &q0 - v.as_ref().subcols(0, a) * &cq;
+                let we = &w0 - v.as_ref().subcols(0, a + b) * &dw;
+                let ge = v.as_ref().subcols(0, j0).transpose() * &we;
+                assert!((&q - &qe).norm_max() < 1e-10);
+                assert!((&w - &we).norm_max() < 1e-10);
+                assert!((&g - &ge).norm_max() < 1e-9 * ge.norm_max().max(1.0));
+                outs.push((q, w, g));
+            }
+            // bit for bit the same with two threads
+            assert!(outs[0] == outs[1], "n {n}: threads changed the bits");
         }
     }
 }

@@ -31,6 +31,7 @@
 //! residual block with b products by `A⁻¹`) is small. Otherwise the iteration restarts,
 //! keeping the best Ritz vectors (thick restart, Stewart's Krylov–Schur).
 
+use crate::linalg::rows::{matmul_rows, matmul_tn};
 use crate::linalg::{
     Accum, Mat, MatMut, MatRef, Par, Reborrow, ReborrowMut, Side, matmul_accum as matmul,
 };
@@ -189,15 +190,8 @@ fn cgs_pass(basis: MatRef<'_, f64>, mut w: MatMut<'_, f64>, par: Par) -> Mat<f64
     if basis.ncols() == 0 {
         return h;
     }
-    matmul(
-        h.as_mut(),
-        Accum::Replace,
-        basis.transpose(),
-        w.rb(),
-        1.0,
-        par,
-    );
-    matmul(w.rb_mut(), Accum::Add, basis, h.as_ref(), -1.0, par);
+    matmul_tn(h.as_mut(), Accum::Replace, basis, w.rb(), 1.0, par);
+    matmul_rows(w.rb_mut(), Accum::Add, basis, h.as_ref(), -1.0, par);
     h
 }
 
@@ -299,14 +293,7 @@ impl<'a, Op: BlockOperator> Krylov<'a, Op> {
         {
             let (left, right) = self.v.as_mut().split_at_col_mut(j0);
             let q = right.subcols_mut(0, b);
-            matmul(
-                q,
-                Accum::Add,
-                left.rb().subcols(0, a),
-                c.as_ref(),
-                -1.0,
-                par,
-            );
+            matmul_rows(q, Accum::Add, left.rb().subcols(0, a), c.as_ref(), -1.0, par);
         }
         self.renormalize_block(j0)?;
         self.stats.seconds_orth += t0.elapsed().as_secs_f64();
@@ -323,7 +310,7 @@ impl<'a, Op: BlockOperator> Krylov<'a, Op> {
         let mut g = Mat::<f64>::zeros(b, b);
         {
             let q = self.v.as_ref().subcols(j0, b);
-            matmul(g.as_mut(), Accum::Replace, q.transpose(), q, 1.0, par);
+            matmul_tn(g.as_mut(), Accum::Replace, q, q, 1.0, par);
         }
         let Some(sm) = small_cholesky(g.as_ref()) else {
             return Err(Error::numerical(
@@ -338,14 +325,7 @@ impl<'a, Op: BlockOperator> Krylov<'a, Op> {
         }
         let si = upper_inverse(sm.as_ref());
         let mut tmp = Mat::<f64>::zeros(self.n, b);
-        matmul(
-            tmp.as_mut(),
-            Accum::Replace,
-            self.v.as_ref().subcols(j0, b),
-            si.as_ref(),
-            1.0,
-            par,
-        );
+        matmul_rows(tmp.as_mut(), Accum::Replace, self.v.as_ref().subcols(j0, b), si.as_ref(), 1.0, par);
         self.v.as_mut().subcols_mut(j0, b).copy_from(tmp.as_ref());
         if j0 >= b {
             let rp = self.t.as_ref().submatrix(j0, j0 - b, b, b).to_owned();
@@ -442,35 +422,15 @@ impl<'a, Op: BlockOperator> Krylov<'a, Op> {
                     q,
                     w,
                     g.as_mut(),
+                    par,
                 );
             } else {
                 let (mut q, mut w) = (q, w);
                 if a > 0 {
-                    matmul(
-                        q.rb_mut(),
-                        Accum::Add,
-                        left.rb().subcols(0, a),
-                        cq.as_ref(),
-                        -1.0,
-                        par,
-                    );
+                    matmul_rows(q.rb_mut(), Accum::Add, left.rb().subcols(0, a), cq.as_ref(), -1.0, par);
                 }
-                matmul(
-                    w.rb_mut(),
-                    Accum::Add,
-                    left.rb().subcols(0, a + b),
-                    dw.as_ref(),
-                    -1.0,
-                    par,
-                );
-                matmul(
-                    g.as_mut(),
-                    Accum::Replace,
-                    left.rb().transpose(),
-                    w.rb(),
-                    1.0,
-                    par,
-                );
+                matmul_rows(w.rb_mut(), Accum::Add, left.rb().subcols(0, a + b), dw.as_ref(), -1.0, par);
+                matmul_tn(g.as_mut(), Accum::Replace, left.rb(), w.rb(), 1.0, par);
             }
         }
         if pending.is_some() {
@@ -478,14 +438,7 @@ impl<'a, Op: BlockOperator> Krylov<'a, Op> {
                 Ok(si) => {
                     // q ← q S⁻¹: W_loc ← W_loc S⁻¹, g ← g S⁻¹, A' ← S A' S⁻¹, g' ← g' S⁻¹
                     let mut tmp = Mat::<f64>::zeros(n, b);
-                    matmul(
-                        tmp.as_mut(),
-                        Accum::Replace,
-                        self.v.as_ref().subcols(nb, b),
-                        si.as_ref(),
-                        1.0,
-                        par,
-                    );
+                    matmul_rows(tmp.as_mut(), Accum::Replace, self.v.as_ref().subcols(nb, b), si.as_ref(), 1.0, par);
                     self.v.as_mut().subcols_mut(nb, b).copy_from(tmp.as_ref());
                     g = &g * &si;
                     let h1s = &h1 * &si;
@@ -510,20 +463,13 @@ impl<'a, Op: BlockOperator> Krylov<'a, Op> {
             let (left, right) = self.v.as_mut().split_at_col_mut(nb);
             let mut w = right.subcols_mut(0, b);
             let q = left.rb().subcols(j0, b);
-            matmul(hq.as_mut(), Accum::Replace, q.transpose(), w.rb(), 1.0, par);
+            matmul_tn(hq.as_mut(), Accum::Replace, q, w.rb(), 1.0, par);
             let mut hr = Mat::<f64>::zeros(2 * b, b);
             hr.as_mut()
                 .subrows_mut(0, b)
                 .copy_from(g.as_ref().subrows(j0 - b, b));
             hr.as_mut().subrows_mut(b, b).copy_from(hq.as_ref());
-            matmul(
-                w.rb_mut(),
-                Accum::Add,
-                left.rb().subcols(j0 - b, 2 * b),
-                hr.as_ref(),
-                -1.0,
-                par,
-            );
+            matmul_rows(w.rb_mut(), Accum::Add, left.rb().subcols(j0 - b, 2 * b), hr.as_ref(), -1.0, par);
         }
         let rest = j0 - b;
         // T column block j0 (and mirror): older rows = g_rest, recent = local + correction
@@ -577,14 +523,7 @@ impl<'a, Op: BlockOperator> Krylov<'a, Op> {
                     let gr = g.as_ref().subrows(0, rest).to_owned();
                     let (left, right) = self.v.as_mut().split_at_col_mut(nb);
                     let w = right.subcols_mut(0, b);
-                    matmul(
-                        w,
-                        Accum::Add,
-                        left.rb().subcols(0, rest),
-                        gr.as_ref(),
-                        -1.0,
-                        par,
-                    );
+                    matmul_rows(w, Accum::Add, left.rb().subcols(0, rest), gr.as_ref(), -1.0, par);
                 }
                 let (r, gc) = self.orthonormalize_block(nb, &w_norms)?;
                 for c in 0..b {
@@ -613,14 +552,7 @@ impl<'a, Op: BlockOperator> Krylov<'a, Op> {
         let par = self.p.par;
         let mut w = self.v.as_mut().subcols_mut(c0, b);
         let mut g = Mat::<f64>::zeros(b, b);
-        matmul(
-            g.as_mut(),
-            Accum::Replace,
-            w.rb().transpose(),
-            w.rb(),
-            1.0,
-            par,
-        );
+        matmul_tn(g.as_mut(), Accum::Replace, w.rb(), w.rb(), 1.0, par);
         let r1 = small_cholesky(g.as_ref())?;
         let dmax = (0..b).map(|i| r1[(i, i)]).fold(0.0, f64::max);
         let dmin = (0..b).map(|i| r1[(i, i)]).fold(f64::INFINITY, f64::min);
@@ -631,25 +563,11 @@ impl<'a, Op: BlockOperator> Krylov<'a, Op> {
         }
         let mut tmp = Mat::<f64>::zeros(self.n, b);
         let r1i = upper_inverse(r1.as_ref());
-        matmul(tmp.as_mut(), Accum::Replace, w.rb(), r1i.as_ref(), 1.0, par);
-        matmul(
-            g.as_mut(),
-            Accum::Replace,
-            tmp.transpose(),
-            tmp.as_ref(),
-            1.0,
-            par,
-        );
+        matmul_rows(tmp.as_mut(), Accum::Replace, w.rb(), r1i.as_ref(), 1.0, par);
+        matmul_tn(g.as_mut(), Accum::Replace, tmp.as_ref(), tmp.as_ref(), 1.0, par);
         let r2 = small_cholesky(g.as_ref())?;
         let r2i = upper_inverse(r2.as_ref());
-        matmul(
-            w.rb_mut(),
-            Accum::Replace,
-            tmp.as_ref(),
-            r2i.as_ref(),
-            1.0,
-            par,
-        );
+        matmul_rows(w.rb_mut(), Accum::Replace, tmp.as_ref(), r2i.as_ref(), 1.0, par);
         let mut r = Mat::<f64>::zeros(b, b);
         matmul(
             r.as_mut(),
@@ -732,26 +650,12 @@ impl<'a, Op: BlockOperator> Krylov<'a, Op> {
             // local three-term step
             if lo < j0 {
                 let tc = self.t.as_ref().submatrix(lo, j0, j0 - lo, b).to_owned();
-                matmul(
-                    w.rb_mut(),
-                    Accum::Add,
-                    left.rb().subcols(lo, j0 - lo),
-                    tc.as_ref(),
-                    -1.0,
-                    par,
-                );
+                matmul_rows(w.rb_mut(), Accum::Add, left.rb().subcols(lo, j0 - lo), tc.as_ref(), -1.0, par);
             }
             let vj = left.rb().subcols(j0, b);
             let mut aj = Mat::<f64>::zeros(b, b);
-            matmul(
-                aj.as_mut(),
-                Accum::Replace,
-                vj.transpose(),
-                w.rb(),
-                1.0,
-                par,
-            );
-            matmul(w.rb_mut(), Accum::Add, vj, aj.as_ref(), -1.0, par);
+            matmul_tn(aj.as_mut(), Accum::Replace, vj, w.rb(), 1.0, par);
+            matmul_rows(w.rb_mut(), Accum::Add, vj, aj.as_ref(), -1.0, par);
             let norms0 = col_norms(w.rb());
             // full classical Gram–Schmidt pass
             let mut h = cgs_pass(left.rb(), w.rb_mut(), par);
@@ -1016,14 +920,7 @@ impl<'a, Op: BlockOperator> Krylov<'a, Op> {
             sk.col_mut(c).copy_from(rr.s.col(idx));
         }
         let mut u = Mat::<f64>::zeros(self.n, want);
-        matmul(
-            u.as_mut(),
-            Accum::Replace,
-            self.v.as_ref().subcols(0, cur),
-            sk.as_ref(),
-            1.0,
-            self.p.par,
-        );
+        matmul_rows(u.as_mut(), Accum::Replace, self.v.as_ref().subcols(0, cur), sk.as_ref(), 1.0, self.p.par);
         let theta: Vec<f64> = rr.order.iter().take(want).map(|&i| rr.theta[i]).collect();
         let theta_next: Vec<f64> = rr
             .order
@@ -1048,32 +945,33 @@ impl<'a, Op: BlockOperator> Krylov<'a, Op> {
     fn restart(&mut self, cur: usize, p: usize, rr: &RitzState) {
         let t2 = Instant::now();
         let b = self.b;
-        let n = self.n;
         self.stats.restarts += 1;
         let mut sp = Mat::<f64>::zeros(cur, p);
         for (c, &idx) in rr.order.iter().take(p).enumerate() {
             sp.col_mut(c).copy_from(rr.s.col(idx));
         }
-        let chunk = 1024;
-        let mut tmp = Mat::<f64>::zeros(chunk.min(n), p);
-        let mut r0 = 0;
-        while r0 < n {
-            let rows = chunk.min(n - r0);
-            let mut tv = tmp.as_mut().subrows_mut(0, rows);
-            matmul(
-                tv.rb_mut(),
-                Accum::Replace,
-                self.v.as_ref().submatrix(r0, 0, rows, cur),
-                sp.as_ref(),
-                1.0,
-                self.p.par,
-            );
-            self.v
-                .as_mut()
-                .submatrix_mut(r0, 0, rows, p)
-                .copy_from(tv.rb());
-            r0 += rows;
-        }
+        // row chunks fixed by n (crate::linalg::rows), each in sub-chunks of 512 rows through
+        // a small temporary, every product sequential: identical for any thread count
+        crate::linalg::rows::for_row_chunks(self.v.as_mut(), self.p.par, |_, _, mut vc| {
+            let sub = 512;
+            let rows_all = vc.nrows();
+            let mut tmp = Mat::<f64>::zeros(sub.min(rows_all), p);
+            let mut r0 = 0;
+            while r0 < rows_all {
+                let rows = sub.min(rows_all - r0);
+                let mut tv = tmp.as_mut().subrows_mut(0, rows);
+                matmul(
+                    tv.rb_mut(),
+                    Accum::Replace,
+                    vc.rb().submatrix(r0, 0, rows, cur),
+                    sp.as_ref(),
+                    1.0,
+                    Par::Seq,
+                );
+                vc.rb_mut().submatrix_mut(r0, 0, rows, p).copy_from(tv.rb());
+                r0 += rows;
+            }
+        });
         let res = self.v.as_ref().subcols(cur, b).to_owned();
         self.v.as_mut().subcols_mut(p, b).copy_from(res.as_ref());
         let mut coup = Mat::<f64>::zeros(b, p);

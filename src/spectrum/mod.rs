@@ -43,6 +43,7 @@ pub mod lowfreq;
 pub use lowfreq::{lowfreq, lowfreq_components, spectral_coefficients};
 
 use crate::TriMesh;
+use crate::linalg::dense::par_map;
 use crate::linalg::sparse::{self, Cholesky, SparseMatrix};
 use crate::linalg::{Accum, Mat, MatMut, Par, Reborrow, ReborrowMut, Side, matmul_accum as matmul};
 use crate::mesh::topology::components;
@@ -273,6 +274,8 @@ struct ShiftInvert<'a> {
     a: &'a SparseMatrix,
     /// Known null vectors of `M^{-1/2} L M^{-1/2}` (orthonormal columns), deflated.
     null: &'a Mat<f64>,
+    /// Parallelism of the solves (bit-identical for every value).
+    par: Par,
 }
 
 impl BlockOperator for ShiftInvert<'_> {
@@ -280,7 +283,7 @@ impl BlockOperator for ShiftInvert<'_> {
         self.chol.n()
     }
     fn apply(&self, mut x: MatMut<'_, f64>) {
-        self.chol.solve_in_place(x.rb_mut());
+        self.chol.solve_in_place_par(x.rb_mut(), self.par);
         self.project(x);
     }
     fn project(&self, mut x: MatMut<'_, f64>) {
@@ -387,7 +390,11 @@ impl EigenSolver {
         } else {
             (k, None)
         };
-        crate::linalg::set_global_par(self.par);
+        // faer's high-level decompositions used here (the Rayleigh–Ritz eigensolve of the
+        // small projected matrix, the dense path) read the global setting; sequential keeps
+        // them independent of the thread count. The threads go to the row-chunked products
+        // (crate::linalg::rows) and the solves, which are bit-identical for every count.
+        crate::linalg::set_global_par(Par::Seq);
         let diag = sparse::diagonal(l);
         let trace_l: f64 = diag.iter().sum();
         let trace_m: f64 = mass.iter().sum();
@@ -430,7 +437,9 @@ impl EigenSolver {
             let a = scaled_shifted(l, &dinv, sigma);
             rep.seconds.build = t0.elapsed().as_secs_f64();
             let t1 = Instant::now();
-            let chol = Cholesky::factor(&a, self.par).map_err(|e| {
+            // sequential: the factorization is ~1% of the time, and faer's threaded one need
+            // not round the same way
+            let chol = Cholesky::factor(&a, Par::Seq).map_err(|e| {
                 Error::numerical(format!("spectrum: shift-invert factorization failed: {e}"))
             })?;
             rep.factor_nnz = chol.factor_nnz();
@@ -471,6 +480,7 @@ impl EigenSolver {
                     chol: &chol,
                     a: &a,
                     null: &null,
+                    par: self.par,
                 };
                 let want = (k - d + o.converge_guards).min(nev);
                 let res = lanczos::largest_eigenpairs(&op, want, params, |c| {
@@ -660,15 +670,13 @@ fn finish(
         let s = 1.0 / s.sqrt();
         col.iter_mut().for_each(|x| *x *= s);
     }
-    let lphi = sparse::mul_mat(l, phi.as_ref(), par);
-    // Rayleigh quotients
-    let mut values: Vec<f64> = (0..k)
-        .map(|c| {
-            let p = phi.col(c).try_as_col_major().unwrap().as_slice();
-            let lp = lphi.col(c).try_as_col_major().unwrap().as_slice();
-            p.iter().zip(lp).map(|(a, b)| a * b).sum::<f64>()
-        })
-        .collect();
+    let lphi = laplacian_times(l, phi.as_ref(), par);
+    // Rayleigh quotients (one column per task: identical for every `par`)
+    let mut values: Vec<f64> = par_map(k, par, |c| {
+        let p = phi.col(c).try_as_col_major().unwrap().as_slice();
+        let lp = lphi.col(c).try_as_col_major().unwrap().as_slice();
+        p.iter().zip(lp).map(|(a, b)| a * b).sum::<f64>()
+    });
     if values.iter().any(|v| !v.is_finite()) {
         return Err(Error::numerical("spectrum: non-finite eigenvalue"));
     }
@@ -689,7 +697,7 @@ fn finish(
     let mut max_rel = 0.0f64;
     let mut max_nonnull = 0.0f64;
     let mut n_null = 0;
-    for c in 0..k {
+    let sums = par_map(k, par, |c| {
         let p = phi.col(c).try_as_col_major().unwrap().as_slice();
         let lp = lphi.col(c).try_as_col_major().unwrap().as_slice();
         let lam = values[c];
@@ -701,6 +709,10 @@ fn finish(
             l2 += lp[i] * lp[i];
             m2 += mp * mp;
         }
+        (r2, l2, m2)
+    });
+    for (c, &(r2, l2, m2)) in sums.iter().enumerate() {
+        let lam = values[c];
         let rel = if lam.abs() <= null_tol {
             n_null += 1;
             r2.sqrt() / (lk * m2.sqrt()).max(f64::MIN_POSITIVE)
@@ -728,7 +740,7 @@ fn finish(
         col.iter_mut().zip(&sqrt_mass).for_each(|(x, m)| *x *= m);
     }
     let mut g = Mat::<f64>::zeros(k, k);
-    crate::linalg::gram_lower(g.as_mut(), sphi.as_ref(), par);
+    crate::linalg::rows::gram_lower_rows(g.as_mut(), sphi.as_ref(), par);
     drop(sphi);
     let mut orth = 0.0f64;
     for j in 0..k {
@@ -759,6 +771,35 @@ fn finish(
         vectors: phi,
         report: SpectrumReport::default(),
     })
+}
+
+/// `L Φ` by column chunks fixed by the shape, each sequential: identical for every `par`.
+///
+/// - `l`    #n by #n sparse
+/// - `phi`  #n by k
+fn laplacian_times(l: &SparseMatrix, phi: crate::linalg::MatRef<'_, f64>, par: Par) -> Mat<f64> {
+    let (n, k) = (l.nrows(), phi.ncols());
+    let mut out = Mat::<f64>::zeros(n, k);
+    let chunks = crate::linalg::dense::column_chunks(k, 8, 64);
+    let mut views = Vec::with_capacity(chunks.len());
+    let mut rest = out.as_mut();
+    for &(a, b) in &chunks {
+        let (head, tail) = rest.split_at_col_mut(b - a);
+        views.push((a, head));
+        rest = tail;
+    }
+    let run = |(a, dst): (usize, MatMut<'_, f64>)| {
+        let w = dst.ncols();
+        sparse::mul_mat_into(l, phi.subcols(a, w), dst, Accum::Replace, Par::Seq);
+    };
+    match par {
+        Par::Seq => views.into_iter().for_each(run),
+        Par::Rayon(_) => {
+            use rayon::prelude::*;
+            views.into_par_iter().for_each(run)
+        }
+    }
+    out
 }
 
 /// In every column, make the entry of largest magnitude (the first on ties) positive.
