@@ -96,18 +96,12 @@ pub struct Params {
     pub rank: RankParams,
     /// Seed of every random choice (BRP test matrices, k-means): same input, same output.
     pub seed: u64,
-    /// Worker threads of the O(n²) stream (Dist + Cont): each thread owns whole source blocks,
-    /// so the features do not depend on this number (bit for bit).
+    /// Worker threads of every threaded stage, none of whose results depend on this number
+    /// (bit for bit): the spectrum (products over row chunks fixed by n, partials added in
+    /// order; solves split by columns), Dmax (exact maximum over tile pairs), the O(n²) stream
+    /// (each thread owns whole source blocks), the rank estimate and GoDec (column chunks fixed
+    /// by the shape).
     pub threads: usize,
-    /// Threads of the dense stages (spectrum, Dmax) as a faer `Par`. (The rank estimate and
-    /// GoDec use `threads`: they reduce over chunks fixed by the shape, so their results do not
-    /// depend on it; measured 1.5–1.6× faster with 2 threads on dinosaur, quiet machine.)
-    /// Default 1: on the 2-vCPU machines of DESIGN.md §3 a second thread made them no faster
-    /// (spectrum of dinosaur 6.8 → 9.2 s, GoDec at 28k columns 9.2 → 9.6 s, loaded machine,
-    /// README "Performance"), and faer's threaded reductions round differently, which the
-    /// (non-converging, hard-thresholding) GoDec amplifies from 1e-13 in the features to
-    /// several percent in the local saliency. With 1 the results do not depend on `threads`.
-    pub dense_threads: usize,
     /// Skip the O(n²) stream's far tiles (exact; off only for checking).
     pub prune: bool,
     /// Keep the raw features f^h, f^l in the result (for `--features`).
@@ -132,7 +126,6 @@ impl Default for Params {
             rank: RankParams::default(),
             seed: 0,
             threads: 1,
-            dense_threads: 1,
             prune: true,
             keep_features: false,
         }
@@ -310,7 +303,7 @@ pub fn saliency(mesh: &TriMesh, params: &Params, progress: &Progress) -> Result<
             estimate_cost(n, k, params.threads).describe()
         ));
     }
-    let par = par_for_threads(params.dense_threads);
+    let par = par_for_threads(params.threads);
     let t_all = Instant::now();
     let mut times = StageTimes::default();
 

@@ -1,8 +1,8 @@
 //! Determinism (issue 6 item 7): two runs of `meshsal saliency` on the same input write
 //! byte-identical files (timings.json compared without its seconds), and `--threads 1` and
 //! `--threads 2` agree bit for bit on every value file (the O(n²) stream's threads own whole
-//! source blocks; the rank estimate and GoDec reduce over chunks fixed by the shape; the
-//! spectrum and Dmax run on `Params::dense_threads` = 1). Also: the GoDec stopping flags.
+//! source blocks; the rank estimate, GoDec and the spectrum's products reduce over chunks fixed
+//! by the shape; Dmax is an exact maximum). Also: the GoDec stopping flags.
 
 use meshsal::io::npy::read_npy;
 use meshsal::mesh::generate::{bumpy_sphere, demo_bumps};

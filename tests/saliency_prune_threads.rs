@@ -2,10 +2,9 @@
 //! same local / global saliency with the tile prune on or off and with 1 or 2 threads.
 //!
 //! Finding (asserted): bit for bit identical. The stream gives each thread whole source blocks
-//! and computes every kept tile exactly as without the prune; the dense stages run on one
-//! thread (`Params::dense_threads` = 1). With faer's 2-thread dense kernels the features moved
-//! by ~1e-13 and the non-converging GoDec amplified that to ~4e-2 in the local saliency,
-//! which is why they do not follow `threads`.
+//! and computes every kept tile exactly as without the prune; the dense stages reduce over
+//! chunks fixed by the shape (never faer's threaded reductions: with those the features moved
+//! by ~1e-13 and the non-converging GoDec amplified that to ~4e-2 in the local saliency).
 
 use meshsal::Progress;
 use meshsal::mesh::generate::{Bump, bumpy_sphere};

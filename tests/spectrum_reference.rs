@@ -37,7 +37,10 @@ fn check_case(case: &str, file: &str, threads_check: bool) {
         // two threads: the same bits (row chunks fixed by n, partials added in order)
         let s2 = eigs(&l, &mass, 200, Par::rayon(2), &Progress::hidden()).unwrap();
         eprintln!("{case}: 2 threads {:.3} s", s2.report.seconds.total);
-        assert_eq!(s2.values, s.values, "{case}: 2 threads changed the eigenvalues");
+        assert_eq!(
+            s2.values, s.values,
+            "{case}: 2 threads changed the eigenvalues"
+        );
         assert!(
             s2.vectors == s.vectors,
             "{case}: 2 threads changed the eigenvectors"

@@ -33,10 +33,10 @@ pub const DEFAULT_MAX_VERTICES: usize = 2_000_000;
 #[derive(Parser, Debug)]
 #[command(name = "meshsal", version, about, after_help = EXIT_CODES)]
 struct Cli {
-    /// Worker threads of the O(n²) distance + contour stream (default 2, by measurement: this
-    /// machine has 2 cores and the stream gave dinosaur's Dist + Cont 1.45× faster with 2 than
-    /// with 1; the dense stages stay on one thread, which was as fast). Results do not depend
-    /// on it.
+    /// Worker threads (default 2, by measurement: this machine has 2 cores; dinosaur's
+    /// Dist + Cont stream ran 1.45× faster with 2 than with 1). Used by the spectrum, Dmax,
+    /// the O(n²) distance + contour stream, the rank estimate and GoDec. Results do not
+    /// depend on it (bit for bit).
     #[arg(long, global = true)]
     threads: Option<usize>,
     /// No progress output on stderr (warnings and errors are still printed).

@@ -344,7 +344,6 @@ fn write_timings(
             "rank_rtol": params.rank.rank_rtol,
             "seed": params.seed,
             "threads": params.threads,
-            "dense_threads": params.dense_threads,
             "prune": params.prune,
         },
     });

@@ -23,11 +23,7 @@ pub fn row_chunks(n: usize) -> Vec<(usize, usize)> {
     if n == 0 {
         return Vec::new();
     }
-    let width = n
-        .div_ceil(MAX_CHUNKS)
-        .max(MIN_ROWS)
-        .div_ceil(ROW_ALIGN)
-        * ROW_ALIGN;
+    let width = n.div_ceil(MAX_CHUNKS).max(MIN_ROWS).div_ceil(ROW_ALIGN) * ROW_ALIGN;
     (0..n.div_ceil(width))
         .map(|c| (c * width, ((c + 1) * width).min(n)))
         .collect()

@@ -349,7 +349,10 @@ impl Cholesky {
             Par::Seq => 8,
             Par::Rayon(_) => {
                 let half = k.div_ceil(2);
-                [8usize, 4, 2, 1].into_iter().find(|&w| w <= half).unwrap_or(1)
+                [8usize, 4, 2, 1]
+                    .into_iter()
+                    .find(|&w| w <= half)
+                    .unwrap_or(1)
             }
         };
         let mut groups = Vec::new();

@@ -348,6 +348,7 @@ type ChunkKernel<const B: usize> = fn(
     &mut [[f64; B]],
 );
 
+#[allow(clippy::too_many_arguments)]
 fn kernel_b4(
     v: MatRef<'_, f64>,
     j0: usize,
@@ -370,6 +371,7 @@ fn kernel_b4(
     fused_body::<4, false>(v, j0, a, cq, dw, q, w, g)
 }
 
+#[allow(clippy::too_many_arguments)]
 fn kernel_generic<const B: usize>(
     v: MatRef<'_, f64>,
     j0: usize,

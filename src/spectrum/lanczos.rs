@@ -293,7 +293,14 @@ impl<'a, Op: BlockOperator> Krylov<'a, Op> {
         {
             let (left, right) = self.v.as_mut().split_at_col_mut(j0);
             let q = right.subcols_mut(0, b);
-            matmul_rows(q, Accum::Add, left.rb().subcols(0, a), c.as_ref(), -1.0, par);
+            matmul_rows(
+                q,
+                Accum::Add,
+                left.rb().subcols(0, a),
+                c.as_ref(),
+                -1.0,
+                par,
+            );
         }
         self.renormalize_block(j0)?;
         self.stats.seconds_orth += t0.elapsed().as_secs_f64();
@@ -325,7 +332,14 @@ impl<'a, Op: BlockOperator> Krylov<'a, Op> {
         }
         let si = upper_inverse(sm.as_ref());
         let mut tmp = Mat::<f64>::zeros(self.n, b);
-        matmul_rows(tmp.as_mut(), Accum::Replace, self.v.as_ref().subcols(j0, b), si.as_ref(), 1.0, par);
+        matmul_rows(
+            tmp.as_mut(),
+            Accum::Replace,
+            self.v.as_ref().subcols(j0, b),
+            si.as_ref(),
+            1.0,
+            par,
+        );
         self.v.as_mut().subcols_mut(j0, b).copy_from(tmp.as_ref());
         if j0 >= b {
             let rp = self.t.as_ref().submatrix(j0, j0 - b, b, b).to_owned();
@@ -427,9 +441,23 @@ impl<'a, Op: BlockOperator> Krylov<'a, Op> {
             } else {
                 let (mut q, mut w) = (q, w);
                 if a > 0 {
-                    matmul_rows(q.rb_mut(), Accum::Add, left.rb().subcols(0, a), cq.as_ref(), -1.0, par);
+                    matmul_rows(
+                        q.rb_mut(),
+                        Accum::Add,
+                        left.rb().subcols(0, a),
+                        cq.as_ref(),
+                        -1.0,
+                        par,
+                    );
                 }
-                matmul_rows(w.rb_mut(), Accum::Add, left.rb().subcols(0, a + b), dw.as_ref(), -1.0, par);
+                matmul_rows(
+                    w.rb_mut(),
+                    Accum::Add,
+                    left.rb().subcols(0, a + b),
+                    dw.as_ref(),
+                    -1.0,
+                    par,
+                );
                 matmul_tn(g.as_mut(), Accum::Replace, left.rb(), w.rb(), 1.0, par);
             }
         }
@@ -438,7 +466,14 @@ impl<'a, Op: BlockOperator> Krylov<'a, Op> {
                 Ok(si) => {
                     // q ← q S⁻¹: W_loc ← W_loc S⁻¹, g ← g S⁻¹, A' ← S A' S⁻¹, g' ← g' S⁻¹
                     let mut tmp = Mat::<f64>::zeros(n, b);
-                    matmul_rows(tmp.as_mut(), Accum::Replace, self.v.as_ref().subcols(nb, b), si.as_ref(), 1.0, par);
+                    matmul_rows(
+                        tmp.as_mut(),
+                        Accum::Replace,
+                        self.v.as_ref().subcols(nb, b),
+                        si.as_ref(),
+                        1.0,
+                        par,
+                    );
                     self.v.as_mut().subcols_mut(nb, b).copy_from(tmp.as_ref());
                     g = &g * &si;
                     let h1s = &h1 * &si;
@@ -469,7 +504,14 @@ impl<'a, Op: BlockOperator> Krylov<'a, Op> {
                 .subrows_mut(0, b)
                 .copy_from(g.as_ref().subrows(j0 - b, b));
             hr.as_mut().subrows_mut(b, b).copy_from(hq.as_ref());
-            matmul_rows(w.rb_mut(), Accum::Add, left.rb().subcols(j0 - b, 2 * b), hr.as_ref(), -1.0, par);
+            matmul_rows(
+                w.rb_mut(),
+                Accum::Add,
+                left.rb().subcols(j0 - b, 2 * b),
+                hr.as_ref(),
+                -1.0,
+                par,
+            );
         }
         let rest = j0 - b;
         // T column block j0 (and mirror): older rows = g_rest, recent = local + correction
@@ -523,7 +565,14 @@ impl<'a, Op: BlockOperator> Krylov<'a, Op> {
                     let gr = g.as_ref().subrows(0, rest).to_owned();
                     let (left, right) = self.v.as_mut().split_at_col_mut(nb);
                     let w = right.subcols_mut(0, b);
-                    matmul_rows(w, Accum::Add, left.rb().subcols(0, rest), gr.as_ref(), -1.0, par);
+                    matmul_rows(
+                        w,
+                        Accum::Add,
+                        left.rb().subcols(0, rest),
+                        gr.as_ref(),
+                        -1.0,
+                        par,
+                    );
                 }
                 let (r, gc) = self.orthonormalize_block(nb, &w_norms)?;
                 for c in 0..b {
@@ -564,10 +613,24 @@ impl<'a, Op: BlockOperator> Krylov<'a, Op> {
         let mut tmp = Mat::<f64>::zeros(self.n, b);
         let r1i = upper_inverse(r1.as_ref());
         matmul_rows(tmp.as_mut(), Accum::Replace, w.rb(), r1i.as_ref(), 1.0, par);
-        matmul_tn(g.as_mut(), Accum::Replace, tmp.as_ref(), tmp.as_ref(), 1.0, par);
+        matmul_tn(
+            g.as_mut(),
+            Accum::Replace,
+            tmp.as_ref(),
+            tmp.as_ref(),
+            1.0,
+            par,
+        );
         let r2 = small_cholesky(g.as_ref())?;
         let r2i = upper_inverse(r2.as_ref());
-        matmul_rows(w.rb_mut(), Accum::Replace, tmp.as_ref(), r2i.as_ref(), 1.0, par);
+        matmul_rows(
+            w.rb_mut(),
+            Accum::Replace,
+            tmp.as_ref(),
+            r2i.as_ref(),
+            1.0,
+            par,
+        );
         let mut r = Mat::<f64>::zeros(b, b);
         matmul(
             r.as_mut(),
@@ -650,7 +713,14 @@ impl<'a, Op: BlockOperator> Krylov<'a, Op> {
             // local three-term step
             if lo < j0 {
                 let tc = self.t.as_ref().submatrix(lo, j0, j0 - lo, b).to_owned();
-                matmul_rows(w.rb_mut(), Accum::Add, left.rb().subcols(lo, j0 - lo), tc.as_ref(), -1.0, par);
+                matmul_rows(
+                    w.rb_mut(),
+                    Accum::Add,
+                    left.rb().subcols(lo, j0 - lo),
+                    tc.as_ref(),
+                    -1.0,
+                    par,
+                );
             }
             let vj = left.rb().subcols(j0, b);
             let mut aj = Mat::<f64>::zeros(b, b);
@@ -920,7 +990,14 @@ impl<'a, Op: BlockOperator> Krylov<'a, Op> {
             sk.col_mut(c).copy_from(rr.s.col(idx));
         }
         let mut u = Mat::<f64>::zeros(self.n, want);
-        matmul_rows(u.as_mut(), Accum::Replace, self.v.as_ref().subcols(0, cur), sk.as_ref(), 1.0, self.p.par);
+        matmul_rows(
+            u.as_mut(),
+            Accum::Replace,
+            self.v.as_ref().subcols(0, cur),
+            sk.as_ref(),
+            1.0,
+            self.p.par,
+        );
         let theta: Vec<f64> = rr.order.iter().take(want).map(|&i| rr.theta[i]).collect();
         let theta_next: Vec<f64> = rr
             .order
