@@ -8,7 +8,9 @@ shift-invert, the oracle's `eigenpairs`), same matrix, same k, one thread, side 
 Default meshes: dinosaur.obj (14k) and armadillo.obj (43k) from ../shared/data/meshes.
 Every run of either solver is its own child process (interleaved: meshsal, scipy, meshsal,
 ...), so its peak RSS (ru_maxrss from wait4) is its own. Both children get
-OMP_NUM_THREADS = OPENBLAS_NUM_THREADS = MKL_NUM_THREADS = 1; meshsal runs with one thread.
+OMP_NUM_THREADS = OPENBLAS_NUM_THREADS = MKL_NUM_THREADS = 1; meshsal runs with one thread
+(the comparison), and once more with 2 threads for an extra column (`--no-threads2` skips it;
+its results are bit-identical to the one-thread run).
 Timed: the eigensolve on an already built (L, M) — meshsal: factorisation + iteration + the
 check of every pair; scipy: `eigsh(L, k, M, sigma, which="LM", tol=0)` (ARPACK's own LU
 factorisation included). L = cotan Laplacian, M = mixed Voronoi mass (libigl for scipy, meshsal's
@@ -70,8 +72,9 @@ def run_measured(cmd, env):
     return b"".join(chunks).decode(), ru.ru_maxrss / 1024.0
 
 
-def meshsal_run(exe, mesh, k):
-    out, rss = run_measured([exe, mesh, "1", "1", "4"], {**ONE_THREAD, "BENCH_K": str(k)})
+def meshsal_run(exe, mesh, k, threads=1):
+    out, rss = run_measured([exe, mesh, "1", str(threads), "4"],
+                            {**ONE_THREAD, "BENCH_K": str(k)})
     line = [l for l in out.splitlines() if l.startswith("n ")][-1]
     f = dict(re.findall(r"(\w+) ([-+0-9.e]+)", line))
     return {"n": int(f["n"]), "ops": float(f["ops"]), "eigs": float(f["eigs"]),
@@ -92,6 +95,8 @@ def main():
     ap.add_argument("--runs", type=int, default=3)
     ap.add_argument("-k", type=int, default=200)
     ap.add_argument("--child-scipy")
+    ap.add_argument("--no-threads2", dest="threads2", action="store_false",
+                    help="skip the extra meshsal column with 2 threads")
     ap.add_argument("--exe", default=os.path.join(ROOT, "target/release/examples/bench_spectrum"))
     a = ap.parse_args()
     if a.child_scipy:
@@ -103,28 +108,37 @@ def main():
         sys.exit(f"{a.exe} missing: cargo build --release --example bench_spectrum")
     rows = []
     for mesh in meshes:
-        ms, sc = [], []
+        ms, ms2, sc = [], [], []
         for r in range(a.runs):
             ms.append(meshsal_run(a.exe, mesh, a.k))
+            if a.threads2:
+                ms2.append(meshsal_run(a.exe, mesh, a.k, threads=2))
             sc.append(scipy_run(mesh, a.k))
-            print(f"{os.path.basename(mesh)} run {r + 1}: meshsal {ms[-1]['eigs']:.2f} s, "
+            two = f", meshsal 2 threads {ms2[-1]['eigs']:.2f} s" if ms2 else ""
+            print(f"{os.path.basename(mesh)} run {r + 1}: meshsal {ms[-1]['eigs']:.2f} s{two}, "
                   f"scipy {sc[-1]['eigs']:.2f} s", file=sys.stderr)
         med = lambda xs, key: statistics.median(x[key] for x in xs)
         rows.append((os.path.basename(mesh), ms[0]["n"], sc[0]["n"], med(ms, "eigs"),
                      med(sc, "eigs"), med(ms, "rss"), med(sc, "rss"),
                      max(x["max_rel_residual"] for x in ms), max(x["max_rel_residual"] for x in sc),
-                     [x["eigs"] for x in ms], [x["eigs"] for x in sc]))
+                     [x["eigs"] for x in ms], [x["eigs"] for x in sc],
+                     med(ms2, "eigs") if ms2 else None, [x["eigs"] for x in ms2]))
     load = open("/proc/loadavg").read().split()[:3]
+    col2 = " meshsal 2 threads (s) |" if a.threads2 else ""
     print(f"| mesh | n | meshsal (s) | scipy eigsh (s) | speed-up | meshsal peak RSS (MiB) | "
-          f"scipy peak RSS (MiB) | max rel. residual meshsal / scipy |")
-    print("|---|---:|---:|---:|---:|---:|---:|---:|")
-    for (m, n, n2, te, ts, re_, rs, rm, rsc, all_m, all_s) in rows:
+          f"scipy peak RSS (MiB) | max rel. residual meshsal / scipy |{col2}")
+    print("|---|---:|---:|---:|---:|---:|---:|---:|" + ("---:|" if a.threads2 else ""))
+    for (m, n, n2, te, ts, re_, rs, rm, rsc, all_m, all_s, te2, _) in rows:
         assert n == n2, f"{m}: meshsal n {n}, scipy n {n2}"
+        extra = f" {te2:.2f} |" if te2 is not None else ""
         print(f"| {m} | {n} | **{te:.2f}** | {ts:.2f} | **{ts / te:.1f}×** | {re_:.0f} | {rs:.0f} | "
-              f"{rm:.1e} / {rsc:.1e} |")
+              f"{rm:.1e} / {rsc:.1e} |{extra}")
     print(f"\nk = {a.k}, one thread, medians of {a.runs} interleaved runs "
           f"(meshsal runs: {[[round(x, 2) for x in r[9]] for r in rows]}, scipy: "
-          f"{[[round(x, 2) for x in r[10]] for r in rows]}); load average at the end {' '.join(load)}.")
+          f"{[[round(x, 2) for x in r[10]] for r in rows]}"
+          + (f", meshsal 2 threads: {[[round(x, 2) for x in r[12]] for r in rows]}"
+             if a.threads2 else "")
+          + f"); load average at the end {' '.join(load)}.")
 
 
 if __name__ == "__main__":

@@ -98,7 +98,7 @@ pub struct Params {
     pub seed: u64,
     /// Worker threads of every threaded stage, none of whose results depend on this number
     /// (bit for bit): the spectrum (products over row chunks fixed by n, partials added in
-    /// order; solves split by columns), Dmax (exact maximum over tile pairs), the O(n²) stream
+    /// order), Dmax (exact maximum over tile pairs), the O(n²) stream
     /// (each thread owns whole source blocks), the rank estimate and GoDec (column chunks fixed
     /// by the shape).
     pub threads: usize,

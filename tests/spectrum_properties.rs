@@ -157,8 +157,8 @@ fn permutation_scaling_determinism_and_variants() {
 }
 
 /// The thread count does not change a single bit: the orthogonalization's products run over
-/// row chunks fixed by n with their partials added in order, the solves split columns, and the
-/// check works column by column. 10242 vertices = 10 row chunks; block 4 (the fused kernel)
+/// row chunks fixed by n with their partials added in order, and the check works column by
+/// column. 10242 vertices = 10 row chunks; block 4 (the fused kernel)
 /// and 8, lagged and not.
 #[test]
 fn one_and_two_threads_give_the_same_bits() {

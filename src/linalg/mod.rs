@@ -5,6 +5,8 @@
 //!
 //! - [`sparse`]: the CSC [`SparseMatrix`], products with dense blocks, the reusable
 //!   [`Cholesky`] solver.
+//! - [`rows`]: products over tall matrices by row chunks fixed by the shape, bit-identical for
+//!   every thread count (the eigensolver's orthogonalization).
 
 pub mod rows;
 pub mod sparse;

@@ -321,15 +321,6 @@ impl Cholesky {
     ///
     /// Panics if `rhs.nrows() != n` (a programming error).
     pub fn solve_in_place(&self, rhs: MatMut<'_, f64>) {
-        self.solve_in_place_par(rhs, self.par)
-    }
-
-    /// [`Cholesky::solve_in_place`] with explicit parallelism: under `Par::Rayon` the
-    /// right-hand sides are split into groups (at least two when there are two or more
-    /// columns) solved concurrently. Each column's arithmetic does not depend on the group it
-    /// is solved in (the row-major kernel works lane by lane, without fused multiply-adds),
-    /// so the result is bit-identical for every `par`.
-    pub fn solve_in_place_par(&self, rhs: MatMut<'_, f64>, par: Par) {
         let mut rhs = rhs;
         assert_eq!(
             rhs.nrows(),
@@ -344,40 +335,19 @@ impl Cholesky {
         let Some(plan) = &self.plan else {
             return self.solve_in_place_faer(rhs);
         };
-        // widest group: 8, or under Rayon the largest power of two ≤ ⌈k/2⌉ (two groups)
-        let cap = match par {
-            Par::Seq => 8,
-            Par::Rayon(_) => {
-                let half = k.div_ceil(2);
-                [8usize, 4, 2, 1]
-                    .into_iter()
-                    .find(|&w| w <= half)
-                    .unwrap_or(1)
-            }
-        };
-        let mut groups = Vec::new();
+        let mut buf = vec![0.0; n * k.min(8)];
         let mut c0 = 0;
         while c0 < k {
-            let w = [8usize, 4, 2, 1]
-                .into_iter()
-                .find(|&w| w <= cap && w <= k - c0)
-                .unwrap_or(1);
-            groups.push(w);
-            c0 += w;
-        }
-        let mut views = Vec::with_capacity(groups.len());
-        let mut rest = rhs.rb_mut();
-        for &w in &groups {
-            let (head, tail) = rest.split_at_col_mut(w);
-            views.push(head);
-            rest = tail;
-        }
-        let solve_group = |mut x_cols: MatMut<'_, f64>| {
-            let w = x_cols.ncols();
-            let mut x = vec![0.0; n * w];
+            let w = match k - c0 {
+                r if r >= 8 => 8,
+                r if r >= 4 => 4,
+                r if r >= 2 => 2,
+                _ => 1,
+            };
+            let x = &mut buf[..n * w];
             // gather into pivot order, row-major
             for c in 0..w {
-                let col = x_cols.rb().col(c);
+                let col = rhs.rb().col(c0 + c);
                 match &self.perm {
                     Some(p) => {
                         for (i, &pi) in p.iter().enumerate() {
@@ -391,9 +361,9 @@ impl Cholesky {
                     }
                 }
             }
-            super::supernodal::solve_row_major(plan, &self.values, &mut x, w);
+            super::supernodal::solve_row_major(plan, &self.values, x, w);
             for c in 0..w {
-                let mut col = x_cols.rb_mut().col_mut(c);
+                let mut col = rhs.rb_mut().col_mut(c0 + c);
                 match &self.perm {
                     Some(p) => {
                         for (i, &pi) in p.iter().enumerate() {
@@ -407,13 +377,7 @@ impl Cholesky {
                     }
                 }
             }
-        };
-        match par {
-            Par::Rayon(_) if views.len() > 1 => {
-                use rayon::prelude::*;
-                views.into_par_iter().for_each(solve_group);
-            }
-            _ => views.into_iter().for_each(solve_group),
+            c0 += w;
         }
     }
 

@@ -274,8 +274,6 @@ struct ShiftInvert<'a> {
     a: &'a SparseMatrix,
     /// Known null vectors of `M^{-1/2} L M^{-1/2}` (orthonormal columns), deflated.
     null: &'a Mat<f64>,
-    /// Parallelism of the solves (bit-identical for every value).
-    par: Par,
 }
 
 impl BlockOperator for ShiftInvert<'_> {
@@ -283,7 +281,10 @@ impl BlockOperator for ShiftInvert<'_> {
         self.chol.n()
     }
     fn apply(&self, mut x: MatMut<'_, f64>) {
-        self.chol.solve_in_place_par(x.rb_mut(), self.par);
+        // sequential: splitting the block's 4 columns between 2 threads (2 + 2, same bits)
+        // measured slower — 3.0 → 3.9 ms per solve on dinosaur — each half streams the whole
+        // factor at half the width
+        self.chol.solve_in_place(x.rb_mut());
         self.project(x);
     }
     fn project(&self, mut x: MatMut<'_, f64>) {
@@ -393,7 +394,7 @@ impl EigenSolver {
         // faer's high-level decompositions used here (the Rayleigh–Ritz eigensolve of the
         // small projected matrix, the dense path) read the global setting; sequential keeps
         // them independent of the thread count. The threads go to the row-chunked products
-        // (crate::linalg::rows) and the solves, which are bit-identical for every count.
+        // (crate::linalg::rows), which are bit-identical for every count.
         crate::linalg::set_global_par(Par::Seq);
         let diag = sparse::diagonal(l);
         let trace_l: f64 = diag.iter().sum();
@@ -480,7 +481,6 @@ impl EigenSolver {
                     chol: &chol,
                     a: &a,
                     null: &null,
-                    par: self.par,
                 };
                 let want = (k - d + o.converge_guards).min(nev);
                 let res = lanczos::largest_eigenpairs(&op, want, params, |c| {
