@@ -1,6 +1,7 @@
 //! k-means (for the rank estimate of §5.1): recovery of well-separated blobs, determinism
 //! (seed and thread count), exact invariance under a permutation of the points, duplicate and
-//! identical points, the subsample-then-refine mode, and bad input.
+//! identical points, the subsample-then-refine mode, bad input, and that the bounded Lloyd
+//! iterations give exactly the result of the exhaustive (plain Lloyd) reference.
 
 use meshsal::linalg::{Mat, Par};
 use meshsal::lowrank::kmeans::{KMeansParams, KMeansResult, kmeans};
@@ -138,6 +139,65 @@ fn subsample_then_refine_matches_full_on_blobs() {
     let sampled = kmeans(x.as_ref(), &p, Par::Seq).unwrap();
     assert!((sampled.inertia / full.inertia - 1.0).abs() < 1e-9);
     assert_eq!(sampled.counts.iter().sum::<usize>(), 6000);
+}
+
+/// Bounded and exhaustive runs: identical centres, labels, counts, inertia (bits), iterations
+/// and winning restart, with one and two threads.
+fn assert_bounds_exact(x: &Mat<f64>, p: &KMeansParams, what: &str) {
+    let mut pe = p.clone();
+    pe.exhaustive = true;
+    let reference = kmeans(x.as_ref(), &pe, Par::Seq).unwrap();
+    for par in [Par::Seq, Par::rayon(2)] {
+        let b = kmeans(x.as_ref(), p, par).unwrap();
+        assert!(
+            identical(&b, &reference),
+            "{what} {par:?}: bounded != exhaustive"
+        );
+        assert_eq!(b.counts, reference.counts, "{what}");
+        assert_eq!(b.iterations, reference.iterations, "{what}");
+        assert_eq!(b.best_restart, reference.best_restart, "{what}");
+    }
+}
+
+#[test]
+fn bounded_lloyd_is_exactly_the_exhaustive_reference() {
+    // Random: overlapping blobs (many iterations, many near-boundary points); k above 64
+    // (several words of candidate masks); 13 dimensions (odd tails); more points than one
+    // chunk of the parallel pass; with and without the subsample.
+    let (x, _, _) = blobs(12, 450, 13, 3.0, 11);
+    for (k, sample) in [(20, None), (70, None), (50, Some(1500))] {
+        let mut p = KMeansParams::new(k);
+        p.restarts = 3;
+        p.tol = 0.0;
+        p.sample = sample;
+        assert_bounds_exact(&x, &p, &format!("random k {k} sample {sample:?}"));
+    }
+    // Tie-heavy: points on a small integer grid, each repeated, so that many points are
+    // exactly equidistant from two centres and clusters empty out and get re-seeded.
+    let mut rng = ChaCha8Rng::seed_from_u64(12);
+    let grid = Mat::<f64>::from_fn(4, 3000, |_, _| (rng.random::<u64>() % 3) as f64);
+    for k in [7, 30, 81] {
+        let mut p = KMeansParams::new(k);
+        p.restarts = 2;
+        p.tol = 0.0;
+        assert_bounds_exact(&grid, &p, &format!("grid k {k}"));
+    }
+    // Symmetric: the 16 vertices of a 4-cube, 40 copies each, and its centre.
+    let cube = Mat::<f64>::from_fn(4, 641, |i, j| {
+        if j == 640 {
+            0.0
+        } else if (j % 16) >> i & 1 == 1 {
+            1.0
+        } else {
+            -1.0
+        }
+    });
+    for k in [2, 5, 9] {
+        let mut p = KMeansParams::new(k);
+        p.restarts = 4;
+        p.tol = 0.0;
+        assert_bounds_exact(&cube, &p, &format!("cube k {k}"));
+    }
 }
 
 #[test]

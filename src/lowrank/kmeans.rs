@@ -5,11 +5,15 @@
 //! - Seeding: greedy k-means++ (D² sampling with 2 + ⌊ln k⌋ candidates per step, the one that
 //!   lowers the potential most is kept — scikit-learn's default).
 //! - Lloyd iterations: the first assignment from all squared distances by GEMM
-//!   (`‖x‖² + ‖c‖² − 2 xᵀc`, clamped at 0, exact near 0); then Elkan's bounds (one lower bound
-//!   per point and centre, an upper bound per point; Hamerly's single lower bound when
-//!   #points × k exceeds 2^24) skip every distance that cannot change a label, and the rest are
-//!   computed exactly. Labels are those of plain Lloyd up to a 1e-12 relative slack in the
-//!   bounds and the order of ties. Cluster sums are updated from the points that move. Stop when
+//!   (`‖x‖² + ‖c‖² − 2 xᵀc`, clamped at 0, exact near 0); after it every assignment follows an
+//!   exact rule on exact distances (a point moves only to a centre strictly closer by the
+//!   relative 1e-12 of the bounds; ties keep the current centre, then the lowest index). Elkan's
+//!   bounds (an upper bound per point, a lower bound per point and centre kept relative to each
+//!   centre's cumulative drift, half the centre–centre distances) skip every distance that
+//!   cannot change a label, which gives exactly the labels of the plain reference
+//!   (`exhaustive`, every distance). Hamerly's single lower bound when #points × k exceeds
+//!   2^24, with the remaining distances by GEMM. Cluster sums are updated from the points that
+//!   move, in position order; the assignment runs in fixed chunks of points. Stop when
 //!   no label changes, when the centres move less than `tol` × (mean per-dimension variance of
 //!   the data) in squared norm (scikit-learn's rule), or after `max_iter` iterations. An empty
 //!   cluster is re-seeded with the point farthest from its centre.
@@ -52,6 +56,10 @@ pub struct KMeansParams {
     /// Run the restarts on a stratified subsample of this many points when there are more,
     /// then refine on all points (default `None`: every restart on all points).
     pub sample: Option<usize>,
+    /// Compute every point–centre distance in every Lloyd iteration instead of skipping those
+    /// the bounds exclude (default false). Gives exactly the same result while #points × k ≤
+    /// 2^24 (the bounds only skip work); a reference for tests, k times slower.
+    pub exhaustive: bool,
 }
 
 impl KMeansParams {
@@ -64,6 +72,7 @@ impl KMeansParams {
             tol: 1e-4,
             seed: 0,
             sample: None,
+            exhaustive: false,
         }
     }
 }
@@ -178,7 +187,15 @@ pub fn kmeans(points: MatRef<'_, f64>, params: &KMeansParams, par: Par) -> Resul
         let mut rng = ChaCha8Rng::seed_from_u64(params.seed);
         rng.set_stream(r as u64);
         let c0 = kmeanspp(&rp, &rp_norms, params.k, &mut rng);
-        lloyd(&rp, &rp_norms, c0, params.max_iter, tol_r, Par::Seq)
+        lloyd(
+            &rp,
+            &rp_norms,
+            c0,
+            params.max_iter,
+            tol_r,
+            Par::Seq,
+            params.exhaustive,
+        )
     });
     crate::cancel::check()?;
     let mut best = 0;
@@ -198,6 +215,7 @@ pub fn kmeans(points: MatRef<'_, f64>, params: &KMeansParams, par: Par) -> Resul
             params.max_iter,
             tol_abs,
             par,
+            params.exhaustive,
         );
         run.iterations += iters;
     }
@@ -570,13 +588,38 @@ fn cluster_sums(p: &Points<'_>, labels: &[u32], k: usize, par: Par) -> (Mat<f64>
     (sums, counts)
 }
 
-/// Lloyd iterations from `centers` (#dims by k) with Elkan's bounds (or Hamerly's for very
-/// many points): every point keeps an upper bound u of the distance to its centre and lower
-/// bounds of the distances to the others; a distance is computed only when the bounds and
-/// half the distance between the two centres cannot exclude the other centre. The labels
-/// after each iteration are those of a plain Lloyd assignment (up to the rounding slack of
-/// the bounds and the order of ties). Cluster sums are updated from the points that moved, in
-/// position order.
+/// Points per chunk of the assignment passes (a multiple of KBLOCK, so the GEMM blocks of the
+/// first assignment are the same whatever the chunking).
+const POINT_CHUNK: usize = 8 * KBLOCK;
+
+/// The relative margin of the exact rule and of the bounds (see [`lloyd`]).
+const REL: f64 = 1e-12;
+
+/// Lloyd iterations from `centers` (#dims by k).
+///
+/// - First assignment: every squared distance by GEMM, the nearest centre (ties: the lower
+///   index), and the bounds from those distances.
+/// - Every later assignment follows the *exact rule*: with `f(c) = fl(‖x − c‖ · (1 + 1e-12))`
+///   from the exact distance ([`sqdist`]), a point scans c = 0, 1, … and moves to every centre
+///   whose f is strictly below that of its best centre so far, starting from its current one.
+///   A tie keeps the current centre. `exhaustive` evaluates every f: the plain Lloyd reference.
+/// - Otherwise, while #points × k ≤ ELKAN_MAX, bounds skip the centres that cannot be strictly
+///   better — the labels are exactly those of the rule, since a skipped centre is farther than
+///   the best one by a relative 1e-12 at least, far above the rounding of the bounds. Elkan's
+///   tests: an upper bound u ≥ d(x, own centre) skips the point when it is at most half the
+///   distance from its centre to the nearest other; then a lower bound per (point, centre)
+///   and half the centre–centre distance skip centres. The lower bounds are kept lazily,
+///   stored as `lb + D_c` with D_c the centre's cumulative drift, so that `stored − D_c(now)`
+///   is the current bound (no O(#points × k) update per iteration).
+/// - Beyond ELKAN_MAX: Hamerly's bound alone, the distances of the points it cannot exclude by
+///   GEMM (their new label is the GEMM argmin, which can differ from the exact rule in
+///   rounding-level near-ties).
+///
+/// Cluster sums are updated from the points that move, in position order. The passes over the
+/// points run in fixed chunks (in parallel under `par`) and their moves are applied afterwards
+/// in position order, so the result does not depend on `par`. Stops when no label changes,
+/// when the squared centre shift is at most `tol_abs`, or after `max_iter` iterations. An
+/// empty cluster is re-seeded with the point farthest from its centre.
 fn lloyd(
     p: &Points<'_>,
     xn: &[f64],
@@ -584,6 +627,7 @@ fn lloyd(
     max_iter: usize,
     tol_abs: f64,
     par: Par,
+    exhaustive: bool,
 ) -> Run {
     let (d, n) = (p.dim(), p.len());
     let k = centers.ncols();
@@ -594,58 +638,30 @@ fn lloyd(
     };
     let mut cnorm = norms(&centers);
     let cmax = |cn: &[f64]| cn.iter().cloned().fold(0.0, f64::max);
-    // First assignment from all distances (GEMM), with the bounds: u ≥ d(x, own centre),
-    // l ≤ d(x, any other) (Hamerly), and one lower bound per centre (Elkan's, while #points ×
-    // k stays below ELKAN_MAX).
-    let elkan = n * k <= ELKAN_MAX;
-    let mut labels: Vec<u32> = Vec::with_capacity(n);
-    let mut u: Vec<f64> = Vec::with_capacity(n);
-    let mut l: Vec<f64> = Vec::with_capacity(n);
-    let mut lower: Option<Vec<f64>> = elkan.then(|| vec![0.0f64; n * k]);
-    {
-        let cm = cmax(&cnorm);
-        let mut buf = Mat::<f64>::zeros(d, KBLOCK);
-        let mut g = Mat::<f64>::zeros(k, KBLOCK);
-        let mut q0 = 0;
-        while q0 < n {
-            let w = (n - q0).min(KBLOCK);
-            gemm_dist(
-                p,
-                xn,
-                Sel::Range(q0, w),
-                centers.as_ref(),
-                &cnorm,
-                &mut g,
-                &mut buf,
-            );
-            for jj in 0..w {
-                let q = q0 + jj;
-                let e = SLACK * (xn[q] + cm);
-                let (mut b1, mut d1, mut d2) = (0usize, f64::INFINITY, f64::INFINITY);
-                for (c, &v) in g.col(jj).iter().enumerate() {
-                    if v < d1 {
-                        d2 = d1;
-                        d1 = v;
-                        b1 = c;
-                    } else if v < d2 {
-                        d2 = v;
-                    }
-                }
-                labels.push(b1 as u32);
-                u.push((d1 + e).sqrt());
-                l.push((d2 - e).max(0.0).sqrt());
-                if let Some(lb) = lower.as_mut() {
-                    for (c, &v) in g.col(jj).iter().enumerate() {
-                        lb[q * k + c] = (v - e).max(0.0).sqrt();
-                    }
-                }
-            }
-            q0 += w;
-        }
-    }
+    let elkan = !exhaustive && n * k <= ELKAN_MAX;
+    let hamerly = !exhaustive && !elkan;
+    let mut labels = vec![0u32; n];
+    let mut u = vec![0.0f64; n];
+    let mut l = vec![0.0f64; n];
+    let mut lower = vec![0.0f64; if elkan { n * k } else { 0 }];
+    let chunks = point_chunks(
+        &mut labels,
+        &mut u,
+        &mut l,
+        &mut lower,
+        if elkan { k } else { 0 },
+    );
+    run_chunks(chunks, par, |ch| {
+        first_assignment(p, xn, &centers, &cnorm, ch)
+    });
     let (mut sums, mut counts) = cluster_sums(p, &labels, k, par);
     let mut iterations = 0;
     let mut active: Vec<usize> = Vec::new();
+    // Cumulative drift of every centre (the lazy Elkan bounds are stored relative to it).
+    let mut dsum = vec![0.0f64; k];
+    let mut drift = vec![0.0f64; k];
+    let mut half = vec![f64::INFINITY; k];
+    let mut cc = vec![0.0f64; if elkan { k * k } else { 0 }];
     while iterations < max_iter {
         iterations += 1;
         // Re-seed empty clusters with the farthest points (exact distances, each point once).
@@ -653,10 +669,7 @@ fn lloyd(
             let dist: Vec<f64> = (0..n)
                 .map(|q| {
                     let c = labels[q] as usize;
-                    sqdist(
-                        p.col(q),
-                        centers.col(c).try_as_col_major().expect("owned").as_slice(),
-                    )
+                    sqdist(p.col(q), col_slice(&centers, c))
                 })
                 .collect();
             let mut by_dist: Vec<usize> = (0..n).collect();
@@ -685,13 +698,14 @@ fn lloyd(
                 labels[q] = c as u32;
                 u[q] = 0.0;
                 l[q] = 0.0;
-                if let Some(lb) = lower.as_mut() {
-                    lb[q * k..(q + 1) * k].fill(0.0);
+                if elkan {
+                    // lower bounds 0 (stored relative to the cumulative drift)
+                    lower[q * k..(q + 1) * k].copy_from_slice(&dsum);
                 }
             }
         }
         // New centres and their drift.
-        let mut drift = vec![0.0f64; k];
+        drift.fill(0.0);
         let mut shift = 0.0;
         for c in 0..k {
             if counts[c] == 0 {
@@ -706,145 +720,105 @@ fn lloyd(
                 centers[(i, c)] = v;
             }
             shift += d2;
-            drift[c] = d2.sqrt() * (1.0 + 1e-12);
+            drift[c] = d2.sqrt() * (1.0 + REL);
         }
-        cnorm = norms(&centers);
-        let cm = cmax(&cnorm);
-        // Half the distance from every centre to its nearest other centre.
-        let mut half = vec![f64::INFINITY; k];
-        for a in 0..k {
-            let ca = centers.col(a).try_as_col_major().expect("owned").as_slice();
-            for b in a + 1..k {
-                let cb = centers.col(b).try_as_col_major().expect("owned").as_slice();
-                let h = 0.5 * sqdist(ca, cb).sqrt() * (1.0 - 1e-12);
-                half[a] = half[a].min(h);
-                half[b] = half[b].min(h);
-            }
+        for (s, v) in dsum.iter_mut().zip(&drift) {
+            *s += v;
         }
-        // The largest and second-largest drift (a point's other centres moved at most this).
-        let (mut m1, mut m1c, mut m2) = (0.0f64, usize::MAX, 0.0f64);
-        for (c, &v) in drift.iter().enumerate() {
-            if v > m1 {
-                m2 = m1;
-                m1 = v;
-                m1c = c;
-            } else if v > m2 {
-                m2 = v;
-            }
-        }
-        let moved = if let Some(lb) = lower.as_mut() {
-            // Elkan's tests: a lower bound per (point, centre).
-            let mut cc = vec![0.0f64; k * k];
+        // Half the distance between centres, and from every centre to its nearest other one.
+        let moves: Vec<(usize, u32)> = if exhaustive {
+            let cols: Vec<&[f64]> = (0..k).map(|c| col_slice(&centers, c)).collect();
+            let chunks = point_chunks(&mut labels, &mut u, &mut l, &mut lower, 0);
+            run_chunks(chunks, par, |ch| plain_chunk(p, ch, &cols))
+                .into_iter()
+                .flatten()
+                .collect()
+        } else {
+            half.fill(f64::INFINITY);
             for a in 0..k {
-                let ca = centers.col(a).try_as_col_major().expect("owned").as_slice();
+                let ca = col_slice(&centers, a);
                 for b in a + 1..k {
-                    let cb = centers.col(b).try_as_col_major().expect("owned").as_slice();
-                    let h = 0.5 * sqdist(ca, cb).sqrt() * (1.0 - 1e-12);
-                    cc[a * k + b] = h;
-                    cc[b * k + a] = h;
+                    let h = 0.5 * sqdist(ca, col_slice(&centers, b)).sqrt() * (1.0 - REL);
+                    if elkan {
+                        cc[a * k + b] = h;
+                        cc[b * k + a] = h;
+                    }
+                    half[a] = half[a].min(h);
+                    half[b] = half[b].min(h);
                 }
             }
-            let mut moved = 0usize;
-            for q in 0..n {
-                let a0 = labels[q] as usize;
-                u[q] += drift[a0];
-                let lbq = &mut lb[q * k..(q + 1) * k];
-                for (lv, dv) in lbq.iter_mut().zip(&drift) {
-                    *lv = (*lv - dv).max(0.0);
+            if elkan {
+                let st = IterState {
+                    cols: (0..k).map(|c| col_slice(&centers, c)).collect(),
+                    drift: &drift,
+                    dsum: &dsum,
+                    half: &half,
+                    cc: &cc,
+                };
+                let chunks = point_chunks(&mut labels, &mut u, &mut l, &mut lower, k);
+                run_chunks(chunks, par, |ch| elkan_chunk(p, ch, &st))
+                    .into_iter()
+                    .flatten()
+                    .collect()
+            } else {
+                debug_assert!(hamerly);
+                // The largest and second-largest drift (a point's other centres moved at most
+                // this).
+                let (mut m1, mut m1c, mut m2) = (0.0f64, usize::MAX, 0.0f64);
+                for (c, &v) in drift.iter().enumerate() {
+                    if v > m1 {
+                        m2 = m1;
+                        m1 = v;
+                        m1c = c;
+                    } else if v > m2 {
+                        m2 = v;
+                    }
                 }
-                if u[q] <= half[a0] {
-                    continue;
-                }
-                let mut a = a0;
-                let mut tight = false;
-                let mut x: &[f64] = &[];
-                for c in 0..k {
-                    if c == a || u[q] <= lbq[c] || u[q] <= cc[a * k + c] {
+                cnorm = norms(&centers);
+                let cm = cmax(&cnorm);
+                active.clear();
+                for q in 0..n {
+                    let a = labels[q] as usize;
+                    u[q] += drift[a];
+                    l[q] -= if a == m1c { m2 } else { m1 };
+                    let m = l[q].max(half[a]);
+                    if u[q] <= m {
                         continue;
                     }
-                    if !tight {
-                        x = p.col(q);
-                        let da = sqdist(
-                            x,
-                            centers.col(a).try_as_col_major().expect("owned").as_slice(),
-                        )
-                        .sqrt();
-                        u[q] = da * (1.0 + 1e-12);
-                        lbq[a] = da * (1.0 - 1e-12);
-                        tight = true;
-                        if u[q] <= lbq[c] || u[q] <= cc[a * k + c] {
-                            continue;
-                        }
-                    }
-                    let dc = sqdist(
-                        x,
-                        centers.col(c).try_as_col_major().expect("owned").as_slice(),
-                    )
-                    .sqrt();
-                    lbq[c] = dc * (1.0 - 1e-12);
-                    if dc * (1.0 + 1e-12) < u[q] {
-                        a = c;
-                        u[q] = dc * (1.0 + 1e-12);
-                    }
-                }
-                if a != a0 {
-                    moved += 1;
-                    for i in 0..d {
-                        sums[(i, a0)] -= x[i];
-                        sums[(i, a)] += x[i];
-                    }
-                    counts[a0] -= 1;
-                    counts[a] += 1;
-                    labels[q] = a as u32;
-                }
-            }
-            moved
-        } else {
-            // Hamerly's tests.
-            active.clear();
-            for q in 0..n {
-                let a = labels[q] as usize;
-                u[q] += drift[a];
-                l[q] -= if a == m1c { m2 } else { m1 };
-                let m = l[q].max(half[a]);
-                if u[q] <= m {
-                    continue;
-                }
-                let x = p.col(q);
-                let e = SLACK * (xn[q] + cm);
-                u[q] = (sqdist(
-                    x,
-                    centers.col(a).try_as_col_major().expect("owned").as_slice(),
-                ) + e)
-                    .sqrt();
-                if u[q] > m {
-                    active.push(q);
-                }
-            }
-            let mut moved = 0usize;
-            for (&q, (lab, d1, d2)) in active
-                .iter()
-                .zip(nearest_two(p, xn, &active, &centers, &cnorm))
-            {
-                let e = SLACK * (xn[q] + cm);
-                u[q] = (d1 + e).sqrt();
-                l[q] = (d2 - e).max(0.0).sqrt();
-                let old = labels[q];
-                if lab != old {
-                    moved += 1;
                     let x = p.col(q);
-                    for i in 0..d {
-                        sums[(i, old as usize)] -= x[i];
-                        sums[(i, lab as usize)] += x[i];
+                    let e = SLACK * (xn[q] + cm);
+                    u[q] = (sqdist(x, col_slice(&centers, a)) + e).sqrt();
+                    if u[q] > m {
+                        active.push(q);
                     }
-                    counts[old as usize] -= 1;
-                    counts[lab as usize] += 1;
-                    labels[q] = lab;
                 }
+                let mut moves = Vec::new();
+                for (&q, (lab, d1, d2)) in active
+                    .iter()
+                    .zip(nearest_two(p, xn, &active, &centers, &cnorm))
+                {
+                    let e = SLACK * (xn[q] + cm);
+                    u[q] = (d1 + e).sqrt();
+                    l[q] = (d2 - e).max(0.0).sqrt();
+                    if lab != labels[q] {
+                        moves.push((q, lab));
+                    }
+                }
+                moves
             }
-            moved
         };
-        if moved == 0 || shift <= tol_abs {
+        for &(q, new) in &moves {
+            let (old, new) = (labels[q] as usize, new as usize);
+            let x = p.col(q);
+            for i in 0..d {
+                sums[(i, old)] -= x[i];
+                sums[(i, new)] += x[i];
+            }
+            counts[old] -= 1;
+            counts[new] += 1;
+            labels[q] = new as u32;
+        }
+        if moves.is_empty() || shift <= tol_abs {
             break;
         }
     }
@@ -854,11 +828,7 @@ fn lloyd(
         let (a, b) = chunks[ci];
         let mut s = 0.0;
         for (q, &lab) in labels.iter().enumerate().take(b).skip(a) {
-            let c = lab as usize;
-            s += sqdist(
-                p.col(q),
-                centers.col(c).try_as_col_major().expect("owned").as_slice(),
-            );
+            s += sqdist(p.col(q), col_slice(&centers, lab as usize));
         }
         s
     });
@@ -870,4 +840,293 @@ fn lloyd(
         inertia,
         iterations,
     }
+}
+
+/// Column `c` of an owned matrix as a slice.
+#[inline]
+fn col_slice(m: &Mat<f64>, c: usize) -> &[f64] {
+    m.col(c)
+        .try_as_col_major()
+        .expect("owned Mat is column-major")
+        .as_slice()
+}
+
+/// The per-point state of positions `[q0, q0 + len)`: labels, u, l and (Elkan) the lower
+/// bounds, `len × kl` of them.
+struct Chunk<'a> {
+    q0: usize,
+    labels: &'a mut [u32],
+    u: &'a mut [f64],
+    l: &'a mut [f64],
+    lower: &'a mut [f64],
+}
+
+/// The state split into chunks of POINT_CHUNK points (`kl` lower bounds per point, 0 when
+/// there are none).
+fn point_chunks<'a>(
+    mut labels: &'a mut [u32],
+    mut u: &'a mut [f64],
+    mut l: &'a mut [f64],
+    mut lower: &'a mut [f64],
+    kl: usize,
+) -> Vec<Chunk<'a>> {
+    let mut out = Vec::new();
+    let mut q0 = 0;
+    while !labels.is_empty() {
+        let m = labels.len().min(POINT_CHUNK);
+        let (la, lr) = std::mem::take(&mut labels).split_at_mut(m);
+        let (ua, ur) = std::mem::take(&mut u).split_at_mut(m);
+        let (pa, pr) = std::mem::take(&mut l).split_at_mut(m);
+        let (wa, wr) = std::mem::take(&mut lower).split_at_mut(m * kl);
+        out.push(Chunk {
+            q0,
+            labels: la,
+            u: ua,
+            l: pa,
+            lower: wa,
+        });
+        (labels, u, l, lower) = (lr, ur, pr, wr);
+        q0 += m;
+    }
+    out
+}
+
+/// `f` on every chunk, in parallel under `par`; the results in chunk order.
+fn run_chunks<T: Send>(
+    chunks: Vec<Chunk<'_>>,
+    par: Par,
+    f: impl Fn(Chunk<'_>) -> T + Sync + Send,
+) -> Vec<T> {
+    match par {
+        Par::Seq => chunks.into_iter().map(f).collect(),
+        Par::Rayon(_) => {
+            use rayon::iter::{IntoParallelIterator, ParallelIterator};
+            chunks.into_par_iter().map(f).collect()
+        }
+    }
+}
+
+/// The first assignment of [`lloyd`] on one chunk: the nearest centre by GEMM distances, with
+/// u = d(x, own centre), l = d(x, second nearest) and (Elkan) the lower bound of every
+/// (point, centre), all with the GEMM rounding slack. Blocks of KBLOCK points from the chunk
+/// start (a multiple of KBLOCK), so every block's GEMM is the same for any chunking.
+fn first_assignment(p: &Points<'_>, xn: &[f64], centers: &Mat<f64>, cnorm: &[f64], ch: Chunk<'_>) {
+    let (d, k) = (p.dim(), centers.ncols());
+    let cm = cnorm.iter().cloned().fold(0.0, f64::max);
+    let has_lower = !ch.lower.is_empty();
+    let mut buf = Mat::<f64>::zeros(d, KBLOCK);
+    let mut g = Mat::<f64>::zeros(k, KBLOCK);
+    let len = ch.labels.len();
+    let mut b0 = 0;
+    while b0 < len {
+        let w = (len - b0).min(KBLOCK);
+        gemm_dist(
+            p,
+            xn,
+            Sel::Range(ch.q0 + b0, w),
+            centers.as_ref(),
+            cnorm,
+            &mut g,
+            &mut buf,
+        );
+        for jj in 0..w {
+            let (i, q) = (b0 + jj, ch.q0 + b0 + jj);
+            let e = SLACK * (xn[q] + cm);
+            let (mut b1, mut d1, mut d2) = (0usize, f64::INFINITY, f64::INFINITY);
+            for (c, &v) in g.col(jj).iter().enumerate() {
+                if v < d1 {
+                    d2 = d1;
+                    d1 = v;
+                    b1 = c;
+                } else if v < d2 {
+                    d2 = v;
+                }
+            }
+            ch.labels[i] = b1 as u32;
+            ch.u[i] = (d1 + e).sqrt();
+            ch.l[i] = (d2 - e).max(0.0).sqrt();
+            if has_lower {
+                for (lb, &v) in ch.lower[i * k..(i + 1) * k]
+                    .iter_mut()
+                    .zip(g.col(jj).iter())
+                {
+                    *lb = (v - e).max(0.0).sqrt();
+                }
+            }
+        }
+        b0 += w;
+    }
+}
+
+/// What one iteration's Elkan pass reads: the centres, their drift (this iteration) and
+/// cumulative drift, half the distance to the nearest other centre, half the distance
+/// between every two centres (k × k).
+struct IterState<'a> {
+    cols: Vec<&'a [f64]>,
+    drift: &'a [f64],
+    dsum: &'a [f64],
+    half: &'a [f64],
+    cc: &'a [f64],
+}
+
+/// One chunk of the bounded assignment (see [`lloyd`]): updates u and the lazy lower bounds,
+/// returns the moves `(position, new label)` in position order (labels unchanged). The
+/// centres a point's bounds cannot exclude are found branch-free, 64 at a time, then
+/// evaluated in index order.
+fn elkan_chunk(p: &Points<'_>, ch: Chunk<'_>, st: &IterState<'_>) -> Vec<(usize, u32)> {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx") {
+        // SAFETY: the CPU has AVX (checked just above).
+        return unsafe { elkan_chunk_avx(p, ch, st) };
+    }
+    elkan_chunk_impl::<false>(p, ch, st)
+}
+
+/// [`elkan_chunk`] compiled for AVX (the same arithmetic: Rust never fuses a multiply and an
+/// add, so the distances are bit-identical).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx")]
+unsafe fn elkan_chunk_avx(p: &Points<'_>, ch: Chunk<'_>, st: &IterState<'_>) -> Vec<(usize, u32)> {
+    elkan_chunk_impl::<true>(p, ch, st)
+}
+
+#[inline(always)]
+fn elkan_chunk_impl<const AVX: bool>(
+    p: &Points<'_>,
+    ch: Chunk<'_>,
+    st: &IterState<'_>,
+) -> Vec<(usize, u32)> {
+    let k = st.cols.len();
+    let mut moves = Vec::new();
+    for (i, (uq, lbq)) in
+        ch.u.iter_mut()
+            .zip(ch.lower.chunks_exact_mut(k))
+            .enumerate()
+    {
+        let a0 = ch.labels[i] as usize;
+        *uq += st.drift[a0];
+        if *uq <= st.half[a0] {
+            continue;
+        }
+        let mut x: &[f64] = &[];
+        let mut tight = false;
+        let mut a = a0;
+        for w0 in (0..k).step_by(64) {
+            let w1 = (w0 + 64).min(k);
+            let (cc, ds, lb) = (
+                &st.cc[a0 * k + w0..a0 * k + w1],
+                &st.dsum[w0..w1],
+                &lbq[w0..w1],
+            );
+            #[cfg(target_arch = "x86_64")]
+            let mut mask = if AVX {
+                // SAFETY: AVX is only true in `elkan_chunk_avx`, called when the CPU has AVX.
+                unsafe { candidates_avx(*uq, cc, ds, lb) }
+            } else {
+                candidates(*uq, cc, ds, lb)
+            };
+            #[cfg(not(target_arch = "x86_64"))]
+            let mut mask = candidates(*uq, cc, ds, lb);
+            while mask != 0 {
+                let c = w0 + mask.trailing_zeros() as usize;
+                mask &= mask - 1;
+                if c == a {
+                    continue;
+                }
+                if !tight {
+                    x = p.col(ch.q0 + i);
+                    let da = sqdist(x, st.cols[a]).sqrt();
+                    *uq = da * (1.0 + REL);
+                    lbq[a] = da * (1.0 - REL) + st.dsum[a];
+                    tight = true;
+                }
+                let ub = *uq;
+                if ub <= st.cc[a * k + c] || (ub + st.dsum[c]) * (1.0 + REL) <= lbq[c] {
+                    continue;
+                }
+                let dc = sqdist(x, st.cols[c]).sqrt();
+                lbq[c] = dc * (1.0 - REL) + st.dsum[c];
+                let f = dc * (1.0 + REL);
+                if f < ub {
+                    a = c;
+                    *uq = f;
+                }
+            }
+        }
+        if a != a0 {
+            moves.push((ch.q0 + i, a as u32));
+        }
+    }
+    moves
+}
+
+/// Bit j set when centre `w0 + j` passes both of a point's Elkan tests at upper bound `ub`:
+/// `ub > cc[j]` (half the distance from the point's centre) and `(ub + dsum[j])·(1 + 1e-12) >
+/// lb[j]` (the lazy lower bound). At most 64 centres.
+#[inline]
+fn candidates(ub: f64, cc: &[f64], dsum: &[f64], lb: &[f64]) -> u64 {
+    let mut mask = 0u64;
+    for (j, ((&h, &s), &b)) in cc.iter().zip(dsum).zip(lb).enumerate() {
+        let pass = (ub > h) & ((ub + s) * (1.0 + REL) > b);
+        mask |= (pass as u64) << j;
+    }
+    mask
+}
+
+/// [`candidates`] with AVX compares, four centres at a time.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx")]
+#[inline]
+unsafe fn candidates_avx(ub: f64, cc: &[f64], dsum: &[f64], lb: &[f64]) -> u64 {
+    use std::arch::x86_64::*;
+    let n = cc.len().min(dsum.len()).min(lb.len());
+    let n4 = n / 4 * 4;
+    let vub = _mm256_set1_pd(ub);
+    let vf = _mm256_set1_pd(1.0 + REL);
+    let mut mask = 0u64;
+    let mut j = 0;
+    while j < n4 {
+        // SAFETY: j + 4 <= n, within all three slices.
+        let (h, s, b) = unsafe {
+            (
+                _mm256_loadu_pd(cc.as_ptr().add(j)),
+                _mm256_loadu_pd(dsum.as_ptr().add(j)),
+                _mm256_loadu_pd(lb.as_ptr().add(j)),
+            )
+        };
+        let t = _mm256_mul_pd(_mm256_add_pd(vub, s), vf);
+        let m = _mm256_and_pd(
+            _mm256_cmp_pd::<_CMP_GT_OQ>(vub, h),
+            _mm256_cmp_pd::<_CMP_GT_OQ>(t, b),
+        );
+        mask |= (_mm256_movemask_pd(m) as u64) << j;
+        j += 4;
+    }
+    mask | (candidates(ub, &cc[n4..n], &dsum[n4..n], &lb[n4..n]) << n4)
+}
+
+/// One chunk of the exhaustive assignment: the exact rule with every distance (the plain
+/// Lloyd reference of the bounded passes). Returns the moves in position order.
+fn plain_chunk(p: &Points<'_>, ch: Chunk<'_>, cols: &[&[f64]]) -> Vec<(usize, u32)> {
+    let mut moves = Vec::new();
+    for (i, &lab) in ch.labels.iter().enumerate() {
+        let x = p.col(ch.q0 + i);
+        let a0 = lab as usize;
+        let mut a = a0;
+        let mut best = sqdist(x, cols[a0]).sqrt() * (1.0 + REL);
+        for (c, col) in cols.iter().enumerate() {
+            if c == a {
+                continue;
+            }
+            let f = sqdist(x, col).sqrt() * (1.0 + REL);
+            if f < best {
+                a = c;
+                best = f;
+            }
+        }
+        if a != a0 {
+            moves.push((ch.q0 + i, a as u32));
+        }
+    }
+    moves
 }

@@ -101,18 +101,29 @@ pub fn estimate_rank(x: MatRef<'_, f64>, params: &RankParams, par: Par) -> Resul
     if !(params.stop_ratio.is_finite() && params.stop_ratio > 0.0 && params.stop_ratio < 1.0) {
         return Err(Error::usage("rank estimate: stop ratio must lie in (0, 1)"));
     }
-    let km = kmeans(
-        x,
-        &KMeansParams {
-            k: params.n_clusters.clamp(1, x.ncols()),
-            restarts: params.restarts.max(1),
-            max_iter: params.max_iter,
-            tol: params.tol,
-            seed: params.seed,
-            sample: params.kmeans_sample,
-        },
-        par,
-    )?;
+    // k-means and the guard's TSQR are independent: side by side under `par` (each reduces
+    // over fixed chunks, so neither result depends on it).
+    let km_params = KMeansParams {
+        k: params.n_clusters.clamp(1, x.ncols()),
+        restarts: params.restarts.max(1),
+        max_iter: params.max_iter,
+        tol: params.tol,
+        seed: params.seed,
+        sample: params.kmeans_sample,
+        exhaustive: false,
+    };
+    let (km, nr) = match par {
+        Par::Seq => (
+            kmeans(x, &km_params, par),
+            numerical_rank(x, params.rank_rtol, par),
+        ),
+        Par::Rayon(_) => rayon::join(
+            || kmeans(x, &km_params, par),
+            || numerical_rank(x, params.rank_rtol, par),
+        ),
+    };
+    let km = km?;
+    let (numerical_rank, singular_values) = nr?;
     let total = x.ncols() as f64;
     let populations: Vec<f64> = km.counts.iter().map(|&c| c as f64 / total).collect();
     let raw = suppression_count(
@@ -121,7 +132,6 @@ pub fn estimate_rank(x: MatRef<'_, f64>, params: &RankParams, par: Par) -> Resul
         params.delta,
         params.stop_ratio,
     );
-    let (numerical_rank, singular_values) = numerical_rank(x, params.rank_rtol, par)?;
     let cap = numerical_rank.saturating_sub(1).max(1);
     let rank = raw.clamp(1, cap);
     Ok(RankReport {
