@@ -419,6 +419,15 @@ impl Tiling {
     pub fn tile_of(&self, new: usize) -> usize {
         new / self.tile
     }
+    /// The same vertex order cut into tiles of `tile` (≥ 1) vertices: with `tile` dividing
+    /// [`Tiling::tile_size`], the finer tiles (groups) nest in these.
+    pub fn regrouped(&self, tile: usize) -> Tiling {
+        Tiling {
+            perm: self.perm.clone(),
+            inv: self.inv.clone(),
+            tile: tile.max(1),
+        }
+    }
     /// W reordered to tile order: row v′ = row `perm[v′]`, #V by dim row-major.
     pub fn reordered_rows(&self, emb: &Embedding) -> Vec<f64> {
         let mut out = Vec::with_capacity(emb.n() * emb.dim());
@@ -590,6 +599,29 @@ impl TileBounds {
             acc += g * g;
         }
         let tg = (self.tail_centre_dist(s, t) - self.tail_r[s] - self.tail_r_ext[t]).max(0.0);
+        acc + tg * tg
+    }
+
+    /// [`TileBounds::lower_bound_sq`] with the target from other bounds of the same
+    /// embedding and prefix (e.g. of a finer [`Tiling::regrouped`]): lower bound of D² over
+    /// source tile `s` of `self` (own vertices) × the EXTENDED vertex set of tile `t` of
+    /// `targets`.
+    pub fn lower_bound_sq_to(&self, s: usize, targets: &TileBounds, t: usize) -> f64 {
+        let k = self.k;
+        debug_assert!(targets.k == k && targets.tail_dim == self.tail_dim);
+        let mut acc = 0.0;
+        for q in 0..k {
+            let g = (targets.lo_ext[t * k + q] - self.hi[s * k + q])
+                .max(self.lo[s * k + q] - targets.hi_ext[t * k + q])
+                .max(0.0);
+            acc += g * g;
+        }
+        let td = self.tail_dim;
+        let c = dist(
+            &self.tail_c[s * td..(s + 1) * td],
+            &targets.tail_c[t * td..(t + 1) * td],
+        );
+        let tg = (c - self.tail_r[s] - targets.tail_r_ext[t]).max(0.0);
         acc + tg * tg
     }
 

@@ -87,8 +87,13 @@ pub struct StreamStats {
     pub tiles: usize,
     /// (source block × target tile) pairs in all.
     pub tile_pairs: u64,
-    /// Pairs whose distances were computed (the rest were pruned).
+    /// Pairs that passed the tile bound (the rest were pruned whole).
     pub tile_pairs_computed: u64,
+    /// (source × target vertex) distances in all: Σ over source blocks of block size · #V.
+    pub target_pairs: u64,
+    /// Distances computed: inside tiles that passed, only the target groups of 32 vertices
+    /// whose own bound passed too.
+    pub target_pairs_computed: u64,
     /// Floating-point operations of the distance GEMMs done.
     pub gemm_flop: f64,
     /// Faces visited by the contour kernel (over all sources).
@@ -102,8 +107,18 @@ pub struct StreamStats {
 }
 
 impl StreamStats {
-    /// Share of tile pairs skipped by the prune, in [0, 1].
+    /// Share of the (source × target) distances the prune skipped, in [0, 1]: the work
+    /// (GEMM flops, epilogue, memory) not done, relative to all pairs.
     pub fn fraction_skipped(&self) -> f64 {
+        if self.target_pairs == 0 {
+            0.0
+        } else {
+            1.0 - self.target_pairs_computed as f64 / self.target_pairs as f64
+        }
+    }
+    /// Share of (source block × target tile) pairs skipped whole by the tile bound, in [0, 1]
+    /// (the coarse first stage of the prune).
+    pub fn fraction_tiles_skipped(&self) -> f64 {
         if self.tile_pairs == 0 {
             0.0
         } else {
@@ -125,6 +140,8 @@ impl StreamStats {
         self.contour_seconds += o.contour_seconds;
         self.tile_pairs += o.tile_pairs;
         self.tile_pairs_computed += o.tile_pairs_computed;
+        self.target_pairs += o.target_pairs;
+        self.target_pairs_computed += o.target_pairs_computed;
         self.gemm_flop += o.gemm_flop;
         self.faces_visited += o.faces_visited;
         self.segments += o.segments;
@@ -211,6 +228,8 @@ struct Prepared {
     /// other tiles touched by the faces of tile t
     tile_nb: Vec<Vec<u32>>,
     bounds: TileBounds,
+    /// the same bounds per group of vertices (the targets of the fine prune)
+    gbounds: TileBounds,
     levels: Vec<f64>,
     cut: f64,
 }
@@ -363,6 +382,12 @@ fn prepare(
         }
     }
     let bounds = TileBounds::new(emb, &tiling, opts.prefix, Some((&deg, &adj)));
+    let gbounds = TileBounds::new(
+        emb,
+        &tiling.regrouped(1 << gshift),
+        opts.prefix,
+        Some((&deg, &adj)),
+    );
 
     let levels = params.level_values(dmax);
     let tk = *levels.last().unwrap();
@@ -388,6 +413,7 @@ fn prepare(
         group_nb,
         tile_nb,
         bounds,
+        gbounds,
         levels,
         cut,
     }
@@ -401,6 +427,15 @@ const GROUP: usize = 32;
 struct FaceRec {
     v: [u32; 3],
     e: [u32; 3],
+}
+
+/// A run of consecutive computed target groups inside one tile: vertices `v` (new indices),
+/// their distances at columns `col..col + v.len()` of the block's rows.
+#[derive(Clone, Debug)]
+struct Segment {
+    tile: usize,
+    v: Range<usize>,
+    col: usize,
 }
 
 /// One source block: sources (new indices) of one tile and their output rows.
@@ -566,10 +601,16 @@ fn stream(
 struct Scratch {
     /// level index per vertex of the current source: #V
     lv: Vec<u8>,
-    /// distances of the computed tiles, compacted: B by (slots·tile)
+    /// distances of the computed groups, compacted: B by (Σ computed group sizes)
     d: Vec<f64>,
-    /// compact slot of each tile in `d` (u32::MAX = not computed in this block)
-    slot: Vec<u32>,
+    /// column in `d` of the first vertex of each computed group
+    gcol: Vec<u32>,
+    /// groups computed in this block: #groups
+    gcomp: Vec<bool>,
+    /// the block's runs of consecutive computed groups inside each tile, in vertex order
+    segs: Vec<Segment>,
+    /// active tiles with some group not computed (their level range includes k)
+    partial: Vec<bool>,
     /// min / max level index per tile of the current source: #tiles
     lmin: Vec<u8>,
     lmax: Vec<u8>,
@@ -578,7 +619,7 @@ struct Scratch {
     gmax: Vec<u8>,
     /// gathered source rows of W: B by dim
     lhs: Vec<f64>,
-    /// tiles whose entries of `lv` hold the fill value k
+    /// groups whose entries of `lv` hold the fill value k
     filled: Vec<bool>,
     /// the crossing faces of one group (indices into its faces; as long as the largest group)
     crossing: Vec<u32>,
@@ -591,13 +632,16 @@ impl Scratch {
         Scratch {
             lv: vec![params.levels as u8; p.n],
             d: Vec::new(),
-            slot: vec![u32::MAX; p.nt],
+            gcol: vec![0; p.ng],
+            gcomp: vec![false; p.ng],
+            segs: Vec::new(),
+            partial: vec![false; p.nt],
             lmin: vec![0; p.nt],
             lmax: vec![0; p.nt],
             gmin: vec![0; p.ng],
             gmax: vec![0; p.ng],
             lhs: vec![0.0; b * p.dim],
-            filled: vec![true; p.nt],
+            filled: vec![true; p.ng],
             crossing: vec![
                 0;
                 p.group_off
@@ -652,7 +696,6 @@ fn process_block(job: BlockJob<'_>) -> StreamStats {
     let dim = p.dim;
     let ts = p.tiling.tile_size();
     debug_assert!(ts.is_power_of_two());
-    let (shift, mask) = (ts.trailing_zeros(), ts - 1);
     let kl = params.levels as u8;
     let b = blk.sources.len();
     let mut st = StreamStats {
@@ -661,21 +704,66 @@ fn process_block(job: BlockJob<'_>) -> StreamStats {
     };
     let clock = std::time::Instant::now();
 
-    // 1. which target tiles can hold a vertex inside the largest level
-    let mut active: Vec<usize> = Vec::new();
+    // 1. which target tiles, then which groups of them, can hold a vertex inside the largest
+    //    level; a tile whose surviving runs are too small for faer's blocked kernel (whose
+    //    entries do not depend on the columns computed: linalg::matmul_entries_shape_independent)
+    //    is computed whole
+    let gs = p.gshift;
+    scr.gcomp.fill(false);
+    scr.segs.clear();
+    let mut col = 0usize;
     for t in 0..nt {
-        if !opts.prune || p.bounds.lower_bound_sq(blk.tile, t) <= p.cut {
-            active.push(t);
+        if opts.prune && p.bounds.lower_bound_sq(blk.tile, t) > p.cut {
+            continue;
         }
+        st.tile_pairs_computed += 1;
+        let tr = p.tiling.range(t);
+        let (g0, g1) = (tr.start >> gs, ((tr.end - 1) >> gs) + 1);
+        let s0 = scr.segs.len();
+        let keep =
+            |g: usize| !opts.prune || p.bounds.lower_bound_sq_to(blk.tile, &p.gbounds, g) <= p.cut;
+        let mut run: Option<usize> = None;
+        for g in g0..=g1 {
+            let k = g < g1 && keep(g);
+            match (run, k) {
+                (None, true) => run = Some(g),
+                (Some(a), false) => {
+                    let v = (a << gs)..(g << gs).min(tr.end);
+                    scr.segs.push(Segment { tile: t, v, col: 0 });
+                    run = None;
+                }
+                _ => {}
+            }
+        }
+        if scr.segs[s0..]
+            .iter()
+            .any(|sg| !crate::linalg::matmul_entries_shape_independent(b, sg.v.len(), dim))
+        {
+            scr.segs.truncate(s0);
+            scr.segs.push(Segment {
+                tile: t,
+                v: tr.clone(),
+                col: 0,
+            });
+        }
+        if scr.segs.len() == s0 {
+            continue;
+        }
+        let mut covered = 0;
+        for sg in &mut scr.segs[s0..] {
+            sg.col = col;
+            for g in sg.v.start >> gs..((sg.v.end - 1) >> gs) + 1 {
+                scr.gcomp[g] = true;
+                scr.gcol[g] = (col + (g << gs) - sg.v.start) as u32;
+            }
+            col += sg.v.len();
+            covered += sg.v.len();
+        }
+        scr.partial[t] = covered < tr.len();
     }
-    st.tile_pairs_computed = active.len() as u64;
-    for s in scr.slot.iter_mut() {
-        *s = u32::MAX;
-    }
-    for (q, &t) in active.iter().enumerate() {
-        scr.slot[t] = q as u32;
-    }
-    let stride = active.len() * ts;
+    st.target_pairs = (b * p.n) as u64;
+    st.target_pairs_computed = (b * col) as u64;
+    let stride = col;
     if scr.d.len() < b * stride {
         scr.d.resize(b * stride, 0.0);
     }
@@ -684,14 +772,12 @@ fn process_block(job: BlockJob<'_>) -> StreamStats {
     }
     let lhs = MatRef::from_row_major_slice(&scr.lhs[..b * dim], b, dim);
 
-    // 2. the distance GEMMs of the computed tiles (−2 w_s·w_j; the epilogue is per source)
-    for (q, &t) in active.iter().enumerate() {
-        let tr = p.tiling.range(t);
-        let len = tr.len();
-        let rhs = MatRef::from_row_major_slice(&p.wn[tr.start * dim..tr.end * dim], len, dim);
-        let col0 = q * ts;
+    // 2. the distance GEMMs of the computed runs (−2 w_s·w_j; the epilogue is per source)
+    for sg in &scr.segs {
+        let len = sg.v.len();
+        let rhs = MatRef::from_row_major_slice(&p.wn[sg.v.start * dim..sg.v.end * dim], len, dim);
         let dst = crate::linalg::row_major_mut(
-            &mut scr.d[col0..(b - 1) * stride + col0 + len],
+            &mut scr.d[sg.col..(b - 1) * stride + sg.col + len],
             b,
             len,
             stride,
@@ -699,26 +785,32 @@ fn process_block(job: BlockJob<'_>) -> StreamStats {
         crate::linalg::matmul(dst, lhs, rhs.transpose(), -2.0, Par::Seq);
         st.gemm_flop += 2.0 * (b * len * dim) as f64;
     }
-    // skipped tiles: every vertex is outside all levels (the same for every source)
+    // groups not computed: every vertex is outside all levels (the same for every source)
     for t in 0..nt {
-        if scr.slot[t] == u32::MAX {
-            let tr = p.tiling.range(t);
-            let (g0, g1) = (tr.start >> p.gshift, ((tr.end - 1) >> p.gshift) + 1);
-            scr.lmin[t] = kl;
-            scr.lmax[t] = kl;
-            scr.gmin[g0..g1].fill(kl);
-            scr.gmax[g0..g1].fill(kl);
+        scr.lmin[t] = kl;
+        scr.lmax[t] = kl;
+    }
+    for g in 0..p.ng {
+        if !scr.gcomp[g] {
+            scr.gmin[g] = kl;
+            scr.gmax[g] = kl;
         }
     }
-    // level indices of skipped tiles that faces of computed tiles touch
-    for &t in &active {
-        scr.filled[t] = false;
+    // level indices of groups not computed that faces of computed groups touch
+    for g in 0..p.ng {
+        if scr.gcomp[g] {
+            scr.filled[g] = false;
+        }
     }
-    for &t in &active {
-        for &u in &p.tile_nb[t] {
+    for g in 0..p.ng {
+        if !scr.gcomp[g] {
+            continue;
+        }
+        for &u in &p.group_nb[p.group_nb_off[g]..p.group_nb_off[g + 1]] {
             let u = u as usize;
-            if scr.slot[u] == u32::MAX && !scr.filled[u] {
-                scr.lv[p.tiling.range(u)].fill(kl);
+            if !scr.gcomp[u] && !scr.filled[u] {
+                let r = (u << gs)..((u + 1) << gs).min(p.n);
+                scr.lv[r].fill(kl);
                 scr.filled[u] = true;
             }
         }
@@ -731,18 +823,26 @@ fn process_block(job: BlockJob<'_>) -> StreamStats {
     for (r, &s) in blk.sources.iter().enumerate() {
         let clock = std::time::Instant::now();
         let drow = &mut scr.d[r * stride..(r + 1) * stride];
-        for (q, &t) in active.iter().enumerate() {
-            let tr = p.tiling.range(t);
-            let col0 = q * ts;
-            let (g0, g1) = (tr.start >> p.gshift, ((tr.end - 1) >> p.gshift) + 1);
+        let mut prev = usize::MAX;
+        for sg in &scr.segs {
+            let t = sg.tile;
+            if t != prev {
+                // a tile with groups not computed has vertices at level k
+                let part = scr.partial[t];
+                scr.lmin[t] = if part { kl } else { u8::MAX };
+                scr.lmax[t] = if part { kl } else { 0 };
+                prev = t;
+            }
+            let v = sg.v.clone();
+            let (g0, g1) = (v.start >> p.gshift, ((v.end - 1) >> p.gshift) + 1);
             let (lo, hi) = epilogue(
-                &mut drow[col0..col0 + tr.len()],
-                &mut scr.lv[tr.clone()],
+                &mut drow[sg.col..sg.col + v.len()],
+                &mut scr.lv[v.clone()],
                 p.sqn[s],
-                &p.sqn[tr.clone()],
+                &p.sqn[v.clone()],
                 &p.levels,
-                if tr.contains(&s) {
-                    Some(s - tr.start)
+                if v.contains(&s) {
+                    Some(s - v.start)
                 } else {
                     None
                 },
@@ -750,8 +850,8 @@ fn process_block(job: BlockJob<'_>) -> StreamStats {
                 &mut scr.gmin[g0..g1],
                 &mut scr.gmax[g0..g1],
             );
-            scr.lmin[t] = lo;
-            scr.lmax[t] = hi;
+            scr.lmin[t] = scr.lmin[t].min(lo);
+            scr.lmax[t] = scr.lmax[t].max(hi);
         }
         let clock2 = std::time::Instant::now();
         st.dist_seconds += (clock2 - clock).as_secs_f64();
@@ -761,20 +861,28 @@ fn process_block(job: BlockJob<'_>) -> StreamStats {
         let lrow = &scr.lv[..];
         let drow = &scr.d[r * stride..(r + 1) * stride];
         let (lmin, lmax, gmin, gmax) = (&scr.lmin, &scr.lmax, &scr.gmin, &scr.gmax);
-        let slot = &scr.slot;
-        let dv = |v: usize| drow[((slot[v >> shift] as usize) << shift) | (v & mask)];
+        let gcol = &scr.gcol;
+        let gmask = (1usize << p.gshift) - 1;
+        let dv = |v: usize| drow[gcol[v >> p.gshift] as usize + (v & gmask)];
         let crossing = &mut scr.crossing;
-        for &t in &active {
+        // only computed groups own crossing faces: a face with a vertex inside t_k has all three
+        // vertices in computed groups (the extended target sets)
+        let mut skip_tile = usize::MAX;
+        for sg in &scr.segs {
+            let t = sg.tile;
+            if t == skip_tile {
+                continue;
+            }
             let (mut lo, mut hi) = (lmin[t], lmax[t]);
             for &u in &p.tile_nb[t] {
                 lo = lo.min(lmin[u as usize]);
                 hi = hi.max(lmax[u as usize]);
             }
             if lo == hi {
+                skip_tile = t;
                 continue;
             }
-            let tr = p.tiling.range(t);
-            for g in tr.start >> p.gshift..((tr.end - 1) >> p.gshift) + 1 {
+            for g in sg.v.start >> p.gshift..((sg.v.end - 1) >> p.gshift) + 1 {
                 let (mut lo, mut hi) = (gmin[g], gmax[g]);
                 for &u in &p.group_nb[p.group_nb_off[g]..p.group_nb_off[g + 1]] {
                     lo = lo.min(gmin[u as usize]);

@@ -46,6 +46,7 @@ fn bench_writes_table_and_json() {
         "total",
         "CPU",
         "peak RSS",
+        "skipped",
         "tiles skipped",
         "all-pairs GEMM",
     ] {
@@ -93,11 +94,17 @@ fn bench_writes_table_and_json() {
     assert!(rss > 2.0 && rss < 4096.0, "peak RSS {rss} MiB");
     let skip = r["tiles_skipped"].as_f64().unwrap();
     assert!((0.0..=1.0).contains(&skip));
+    let skip_fine = r["skipped"].as_f64().unwrap();
+    assert!((0.0..=1.0).contains(&skip_fine));
     assert!(r["gemm_floor"].as_f64().unwrap() > 0.0);
     let runs = r["runs"].as_array().unwrap();
     assert_eq!(runs.len(), 1);
     assert!(
         runs[0]["tile_pairs"].as_u64().unwrap() >= runs[0]["tile_pairs_computed"].as_u64().unwrap()
+    );
+    assert!(
+        runs[0]["target_pairs"].as_u64().unwrap()
+            >= runs[0]["target_pairs_computed"].as_u64().unwrap()
     );
     assert_eq!(j["paper"].as_array().unwrap().len(), 2);
     let _ = std::fs::remove_dir_all(&d);

@@ -187,7 +187,16 @@ fn prune_and_threads_change_nothing() {
         "skipped {}",
         base.stats.fraction_skipped()
     );
+    // the 32-vertex target groups skip distances inside the tiles that pass the tile bound
+    eprintln!(
+        "skipped: distances {:.4}, tiles {:.4}",
+        base.stats.fraction_skipped(),
+        base.stats.fraction_tiles_skipped()
+    );
+    assert!(base.stats.fraction_skipped() > base.stats.fraction_tiles_skipped() + 0.01);
+    assert!(base.stats.target_pairs_computed < base.stats.target_pairs);
     assert_eq!(unpruned.stats.fraction_skipped(), 0.0);
+    assert_eq!(unpruned.stats.fraction_tiles_skipped(), 0.0);
     assert!(unpruned.stats.gemm_flop > 1.5 * base.stats.gemm_flop);
     assert_eq!(base.stats.segments, unpruned.stats.segments);
     assert!(bits(&base) == bits(&unpruned), "prune changed the features");

@@ -38,8 +38,10 @@ shared data folder (../shared/data/meshes or $MESHSAL_SHARED/data/meshes).
 Each run is a child process (peak RSS is per process). Columns: seconds of Exp (operators,
 spectrum, low-frequency model, curvature), Dist (embedding, exact Dmax, distance GEMMs), Cont
 (contours, perimeters, histograms), Loc and Glo (rank estimate + GoDec per subspace), total,
-peak RSS, share of source-by-target tiles the exact prune skipped, and the time the plain
-all-pairs distance GEMM (2·n²·dims flops) would take at the measured GEMM rate.
+peak RSS, share of the source-by-target distances the exact prune skipped ('skipped': whole
+tiles and 32-vertex target groups) and of source-by-target tiles it skipped whole ('tiles
+skipped'), and the time the plain all-pairs distance GEMM (2·n²·dims flops) would take at the
+measured GEMM rate.
 Outputs (DIR): bench.md, bench.json; with two or more meshes also scaling.png (total time
 against n, log-log, with the fitted exponent).")]
 pub struct Args {
@@ -84,6 +86,9 @@ pub struct RunRecord {
     /// Source-block × target-tile pairs, and those whose distances were computed.
     pub tile_pairs: u64,
     pub tile_pairs_computed: u64,
+    /// Source × target-vertex distances, and those computed (tiles and groups pruned).
+    pub target_pairs: u64,
+    pub target_pairs_computed: u64,
     /// Flops of the distance GEMMs done, and of the plain all-pairs GEMM (Σ 2·n_c²·dims).
     pub gemm_flop: f64,
     pub all_pairs_flop: f64,
@@ -140,6 +145,8 @@ pub fn run_child(args: &RunArgs, ctx: &Ctx) -> Result<()> {
         times: StageTimes { total, ..sal.times },
         tile_pairs: 0,
         tile_pairs_computed: 0,
+        target_pairs: 0,
+        target_pairs_computed: 0,
         gemm_flop: 0.0,
         all_pairs_flop: 0.0,
         peak_rss: 0,
@@ -149,6 +156,8 @@ pub fn run_child(args: &RunArgs, ctx: &Ctx) -> Result<()> {
         if let Some(r) = &c.result {
             rec.tile_pairs += r.stream.tile_pairs;
             rec.tile_pairs_computed += r.stream.tile_pairs_computed;
+            rec.target_pairs += r.stream.target_pairs;
+            rec.target_pairs_computed += r.stream.target_pairs_computed;
             rec.gemm_flop += r.stream.gemm_flop;
             let (nc, dims) = (
                 c.vertices.len() as f64,
@@ -202,6 +211,7 @@ struct Row {
     times: StageTimes,
     peak_rss_mib: f64,
     cpu: f64,
+    skipped: f64,
     tiles_skipped: f64,
     gemm_floor: f64,
     runs: Vec<RunRecord>,
@@ -318,6 +328,11 @@ fn summarize(mesh: &Path, runs: Vec<RunRecord>, rate: f64) -> Row {
         },
         peak_rss_mib: med(&|r| r.peak_rss as f64) / (1024.0 * 1024.0),
         cpu: med(&|r| r.cpu),
+        skipped: if r0.target_pairs == 0 {
+            0.0
+        } else {
+            1.0 - r0.target_pairs_computed as f64 / r0.target_pairs as f64
+        },
         tiles_skipped: if r0.tile_pairs == 0 {
             0.0
         } else {
@@ -330,11 +345,11 @@ fn summarize(mesh: &Path, runs: Vec<RunRecord>, rate: f64) -> Row {
 
 fn markdown(rows: &[Row], args: &Args, ctx: &Ctx, rate: f64, load: Option<[f64; 3]>) -> String {
     let mut s = String::new();
-    s += "| mesh | n | Exp | Dist | Cont | Loc | Glo | total (s) | CPU (s) | peak RSS (MiB) | tiles skipped | all-pairs GEMM (s) | Dist+Cont / GEMM |\n";
-    s += "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n";
+    s += "| mesh | n | Exp | Dist | Cont | Loc | Glo | total (s) | CPU (s) | peak RSS (MiB) | skipped | tiles skipped | all-pairs GEMM (s) | Dist+Cont / GEMM |\n";
+    s += "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n";
     for r in rows {
         s += &format!(
-            "| {} | {} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | **{:.2}** | {:.2} | {:.0} | {:.1}% | {:.2} | {:.2} |\n",
+            "| {} | {} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | **{:.2}** | {:.2} | {:.0} | {:.1}% | {:.1}% | {:.2} | {:.2} |\n",
             r.mesh,
             r.n,
             r.times.exp,
@@ -345,6 +360,7 @@ fn markdown(rows: &[Row], args: &Args, ctx: &Ctx, rate: f64, load: Option<[f64; 
             r.times.total,
             r.cpu,
             r.peak_rss_mib,
+            100.0 * r.skipped,
             100.0 * r.tiles_skipped,
             r.gemm_floor,
             (r.times.dist + r.times.cont) / r.gemm_floor,

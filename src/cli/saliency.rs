@@ -303,7 +303,8 @@ fn write_timings(
                 "dmax": r.dmax,
                 "eigenpairs": r.spectrum.k,
                 "spectrum_max_rel_residual": r.spectrum.max_rel_residual,
-                "tiles_skipped": r.stream.fraction_skipped(),
+                "skipped": r.stream.fraction_skipped(),
+                "tiles_skipped": r.stream.fraction_tiles_skipped(),
                 "seconds": r.times,
             }),
         })

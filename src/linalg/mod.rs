@@ -43,6 +43,17 @@ pub fn matmul(
     faer::linalg::matmul::matmul(dst, faer::Accum::Replace, lhs, rhs, alpha, par);
 }
 
+/// Whether [`matmul`] of an m by k times k by n product (sequential, f64) computes every entry
+/// with faer's blocked kernel, whose value per entry does not depend on n, on the column offset
+/// or on how the right-hand columns are laid out: m = 1 (faer's dot-product path, also
+/// shape-independent), or n ≥ 2, k ≥ 2 and m·n·k above faer's 16³ threshold for its small-matrix
+/// kernels (those, and the n = 1 matrix-vector path, round differently). Checked bit for bit
+/// by `tests/linalg_gemm_bits.rs`; the distance stream uses it to split a tile's product into
+/// runs of columns without changing a bit.
+pub fn matmul_entries_shape_independent(m: usize, n: usize, k: usize) -> bool {
+    m == 1 || (n >= 2 && k >= 2 && m.saturating_mul(n).saturating_mul(k) > 16 * 16 * 16)
+}
+
 /// `dst = alpha · lhs · rhs` (`Accum::Replace`) or `dst += alpha · lhs · rhs` (`Accum::Add`).
 ///
 /// - `dst`  m by n
