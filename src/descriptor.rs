@@ -13,20 +13,27 @@
 //!
 //! 1. for each target tile, a lower bound of D² over (source tile × target tile) from boxes on
 //!    the first K embedding coordinates and balls on the rest; a tile beyond the largest level
-//!    `t_10 = Dmax/4` is skipped — its vertices are outside every contour. The target box
-//!    covers the tile's vertices AND their mesh neighbours, so every face that touches a
-//!    vertex inside t_10 has all three vertices in computed tiles (the border bookkeeping);
-//! 2. −2 w_s·w_j of the block against each remaining tile by one GEMM;
+//!    `t_10 = Dmax/4` is skipped — its vertices are outside every contour. Inside a tile that
+//!    passes, the same bound per (source tile × target group of 32 vertices) skips groups.
+//!    The target box of a tile or group covers its vertices AND their mesh neighbours, so
+//!    every face that touches a vertex inside t_10 has all three vertices in computed groups
+//!    (the border bookkeeping);
+//! 2. −2 w_s·w_j of the block against each run of consecutive surviving groups of a tile by
+//!    one GEMM, into compact columns (a tile whose runs are too small for faer's blocked
+//!    kernel — one column, or a tiny block — is computed whole: only that kernel's entries
+//!    do not depend on the columns computed:
+//!    [`crate::linalg::matmul_entries_shape_independent`]);
 //! 3. per source: the epilogue on its row while the row is in cache — D² =
 //!    `‖w_s‖² + ‖w_j‖² − 2 w_s·w_j` clamped at 0, and each vertex's level index
-//!    ℓ = #{j : t_j ≤ d} — then the faces of the computed tiles, each visited once for all
-//!    levels, skipping faces whose three vertices share a level (and whole tiles or groups
-//!    whose neighbourhood does); contours of both models at once ([`Contours`]).
+//!    ℓ = #{j : t_j ≤ d} — then the faces owned by the computed groups, each visited once for
+//!    all levels, skipping faces whose three vertices share a level (and whole tiles or
+//!    groups whose neighbourhood does); contours of both models at once ([`Contours`]).
 //!
 //! The prune is exact: a skipped face cannot cross any level, and every computed distance is
-//! produced by the same GEMM call with or without the prune, so the output is bit-identical
-//! with [`StreamOptions::prune`] off. Each block is computed by one thread, so the output is
-//! also bit-identical for any thread count.
+//! the same entry of the same faer kernel with or without the prune
+//! (`tests/linalg_gemm_bits.rs`), so the output is bit-identical with [`StreamOptions::prune`]
+//! off. Each block is computed by one thread, so the output is also bit-identical for any
+//! thread count.
 
 use crate::biharmonic::{
     DEFAULT_PREFIX, DEFAULT_SPLIT_COORDS, DEFAULT_TILE, Embedding, TileBounds, Tiling, with_pool,
@@ -62,7 +69,8 @@ pub struct StreamOptions {
     pub prefix: usize,
     /// Leading embedding coordinates the tiles are split on (8).
     pub split_coords: usize,
-    /// Skip tiles beyond the largest level (exact; `false` computes all pairs).
+    /// Skip tiles and target groups beyond the largest level (exact; `false` computes all
+    /// pairs).
     pub prune: bool,
     /// Worker threads; each owns whole source blocks (1 = the calling thread).
     pub threads: usize,
