@@ -590,16 +590,7 @@ impl TileBounds {
     /// target tile `t`: squared box gaps on the first K coordinates plus the squared gap of
     /// the tail balls.
     pub fn lower_bound_sq(&self, s: usize, t: usize) -> f64 {
-        let k = self.k;
-        let mut acc = 0.0;
-        for q in 0..k {
-            let g = (self.lo_ext[t * k + q] - self.hi[s * k + q])
-                .max(self.lo[s * k + q] - self.hi_ext[t * k + q])
-                .max(0.0);
-            acc += g * g;
-        }
-        let tg = (self.tail_centre_dist(s, t) - self.tail_r[s] - self.tail_r_ext[t]).max(0.0);
-        acc + tg * tg
+        self.lower_bound_sq_to(s, self, t)
     }
 
     /// [`TileBounds::lower_bound_sq`] with the target from other bounds of the same

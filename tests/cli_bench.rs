@@ -57,8 +57,8 @@ fn bench_writes_table_and_json() {
         .find(|l| l.starts_with("| sphere.ply"))
         .expect("row of the mesh");
     let cells: Vec<&str> = row.split('|').map(str::trim).collect();
-    // leading and trailing empty cells around the 13 columns
-    assert_eq!(cells.len(), 15, "{row}");
+    // leading and trailing empty cells around the 14 columns
+    assert_eq!(cells.len(), 16, "{row}");
     assert_eq!(cells[2], s.n_vertices().to_string());
     assert!(md.contains("| Dinosaur | 14k | 2.02 | 3.19 | 4.10 | 2.85 | 4.33 | 16.5 |"));
     assert!(md.contains("| Armadillo | 34k | 5.65 | 11.68 | 12.65 | 5.39 | 7.19 | 42.6 |"));
