@@ -46,6 +46,7 @@ fn bench_writes_table_and_json() {
         "total",
         "CPU",
         "peak RSS",
+        "skipped",
         "tiles skipped",
         "all-pairs GEMM",
     ] {
@@ -56,8 +57,8 @@ fn bench_writes_table_and_json() {
         .find(|l| l.starts_with("| sphere.ply"))
         .expect("row of the mesh");
     let cells: Vec<&str> = row.split('|').map(str::trim).collect();
-    // leading and trailing empty cells around the 13 columns
-    assert_eq!(cells.len(), 15, "{row}");
+    // leading and trailing empty cells around the 14 columns
+    assert_eq!(cells.len(), 16, "{row}");
     assert_eq!(cells[2], s.n_vertices().to_string());
     assert!(md.contains("| Dinosaur | 14k | 2.02 | 3.19 | 4.10 | 2.85 | 4.33 | 16.5 |"));
     assert!(md.contains("| Armadillo | 34k | 5.65 | 11.68 | 12.65 | 5.39 | 7.19 | 42.6 |"));
@@ -93,11 +94,17 @@ fn bench_writes_table_and_json() {
     assert!(rss > 2.0 && rss < 4096.0, "peak RSS {rss} MiB");
     let skip = r["tiles_skipped"].as_f64().unwrap();
     assert!((0.0..=1.0).contains(&skip));
+    let skip_fine = r["skipped"].as_f64().unwrap();
+    assert!((0.0..=1.0).contains(&skip_fine));
     assert!(r["gemm_floor"].as_f64().unwrap() > 0.0);
     let runs = r["runs"].as_array().unwrap();
     assert_eq!(runs.len(), 1);
     assert!(
         runs[0]["tile_pairs"].as_u64().unwrap() >= runs[0]["tile_pairs_computed"].as_u64().unwrap()
+    );
+    assert!(
+        runs[0]["target_pairs"].as_u64().unwrap()
+            >= runs[0]["target_pairs_computed"].as_u64().unwrap()
     );
     assert_eq!(j["paper"].as_array().unwrap().len(), 2);
     let _ = std::fs::remove_dir_all(&d);
