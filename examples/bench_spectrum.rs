@@ -14,7 +14,9 @@ fn main() {
     let threads: usize = args.get(3).map_or(1, |s| s.parse().unwrap());
     let block: usize = args.get(4).map_or(4, |s| s.parse().unwrap());
     let k: usize = std::env::var("BENCH_K").map_or(200, |s| s.parse().unwrap());
-    let mesh = meshsal::io::read_mesh(std::path::Path::new(path)).unwrap();
+    let mesh = meshsal::io::read_clean_mesh(std::path::Path::new(path))
+        .unwrap()
+        .mesh;
     let par = par_for_threads(threads);
     let mut opts = EigsOptions {
         block,

@@ -110,7 +110,9 @@ fn main() {
     let runs: usize = args.get(2).map_or(3, |s| s.parse().unwrap());
     let threads: usize = args.get(3).map_or(2, |s| s.parse().unwrap());
     let cache = args.get(4);
-    let mesh = meshsal::io::read_mesh(std::path::Path::new(path)).expect("mesh");
+    let mesh = meshsal::io::read_clean_mesh(std::path::Path::new(path))
+        .expect("mesh")
+        .mesh;
     let inputs = match cache.and_then(|c| load(c)) {
         Some(x) => x,
         None => {
