@@ -798,22 +798,17 @@ fn process_block(job: BlockJob<'_>) -> StreamStats {
         st.gemm_flop += 2.0 * (b * len * dim) as f64;
     }
     // groups not computed: every vertex is outside all levels (the same for every source)
-    for t in 0..nt {
-        scr.lmin[t] = kl;
-        scr.lmax[t] = kl;
-    }
+    scr.lmin[..nt].fill(kl);
+    scr.lmax[..nt].fill(kl);
     for g in 0..p.ng {
-        if !scr.gcomp[g] {
+        if scr.gcomp[g] {
+            scr.filled[g] = false;
+        } else {
             scr.gmin[g] = kl;
             scr.gmax[g] = kl;
         }
     }
     // level indices of groups not computed that faces of computed groups touch
-    for g in 0..p.ng {
-        if scr.gcomp[g] {
-            scr.filled[g] = false;
-        }
-    }
     for g in 0..p.ng {
         if !scr.gcomp[g] {
             continue;

@@ -362,7 +362,6 @@ pub fn saliency(mesh: &TriMesh, params: &Params, progress: &Progress) -> Result<
     let card = params.card_factor * n;
 
     // The rank estimate and GoDec reduce over fixed chunks: identical for every thread count.
-    let lr_par = par_for_threads(params.threads);
     let t = Instant::now();
     let mut xl = x.subrows(rows_l.start, rows_l.len()).to_owned();
     params.scaling.apply(xl.as_mut());
@@ -371,7 +370,7 @@ pub fn saliency(mesh: &TriMesh, params: &Params, progress: &Progress) -> Result<
         params.rank_local,
         card,
         params,
-        lr_par,
+        par,
         progress,
         "local",
     )?;
@@ -388,7 +387,7 @@ pub fn saliency(mesh: &TriMesh, params: &Params, progress: &Progress) -> Result<
         params.rank_global,
         card,
         params,
-        lr_par,
+        par,
         progress,
         "global",
     )?;

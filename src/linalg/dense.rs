@@ -5,7 +5,7 @@
 //! whose boundaries depend on the matrix shape only, and partial results are combined in chunk
 //! order, so the result does not depend on the number of threads.
 
-use super::{Mat, MatMut, MatRef, Par};
+use super::{Mat, MatRef, Par};
 use crate::{Error, Result};
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::{evd, householder, qr, svd};
@@ -13,19 +13,9 @@ use rayon::prelude::*;
 
 pub use faer::Accum;
 
-/// `dst = [dst +] alpha · lhs · rhs` (faer's GEMM; `Accum::Add` accumulates into `dst`).
-///
-/// `lhs` #m by #k, `rhs` #k by #n, `dst` #m by #n; any strides (transposed views are free).
-pub fn matmul(
-    dst: MatMut<'_, f64>,
-    accum: Accum,
-    lhs: MatRef<'_, f64>,
-    rhs: MatRef<'_, f64>,
-    alpha: f64,
-    par: Par,
-) {
-    faer::linalg::matmul::matmul(dst, accum, lhs, rhs, alpha, par);
-}
+/// `dst = [dst +] alpha · lhs · rhs` (faer's GEMM; `Accum::Add` accumulates into `dst`):
+/// [`super::matmul_accum`] under the name the dense routines use.
+pub use super::matmul_accum as matmul;
 
 /// `lhs · rhs` as a new matrix.
 pub fn mul(lhs: MatRef<'_, f64>, rhs: MatRef<'_, f64>, par: Par) -> Mat<f64> {

@@ -61,6 +61,17 @@ pub fn for_row_chunks(
     }
 }
 
+/// `partial((start, end))` for every chunk of [`row_chunks`]`(n)`, in chunk order (computed
+/// in parallel under `Par::Rayon`); the caller adds them in that order.
+fn chunk_partials(
+    n: usize,
+    par: Par,
+    partial: impl Fn((usize, usize)) -> Mat<f64> + Sync + Send,
+) -> Vec<Mat<f64>> {
+    let chunks = row_chunks(n);
+    super::dense::par_map(chunks.len(), par, |c| partial(chunks[c]))
+}
+
 /// `dst = alpha · lhs · rhs` (`Accum::Replace`) or `dst += alpha · lhs · rhs` (`Accum::Add`),
 /// by row chunks of `dst` and `lhs`; identical for every `par`.
 ///
@@ -100,9 +111,7 @@ pub fn matmul_tn(
 ) {
     assert_eq!(lhs.nrows(), rhs.nrows(), "matmul_tn: row counts differ");
     let (p, q) = (lhs.ncols(), rhs.ncols());
-    let chunks = row_chunks(lhs.nrows());
-    let partial = |c: usize| {
-        let (a, b) = chunks[c];
+    let parts = chunk_partials(lhs.nrows(), par, |(a, b)| {
         let mut g = Mat::<f64>::zeros(p, q);
         super::matmul_accum(
             g.as_mut(),
@@ -113,11 +122,7 @@ pub fn matmul_tn(
             Par::Seq,
         );
         g
-    };
-    let parts: Vec<Mat<f64>> = match par {
-        Par::Seq => (0..chunks.len()).map(partial).collect(),
-        Par::Rayon(_) => (0..chunks.len()).into_par_iter().map(partial).collect(),
-    };
+    });
     let mut sum = Mat::<f64>::zeros(p, q);
     for g in &parts {
         sum += g;
@@ -147,17 +152,11 @@ pub fn matmul_tn(
 /// - `a`    #n by k
 pub fn gram_lower_rows(mut dst: MatMut<'_, f64>, a: MatRef<'_, f64>, par: Par) {
     let k = a.ncols();
-    let chunks = row_chunks(a.nrows());
-    let partial = |c: usize| {
-        let (r0, r1) = chunks[c];
+    let parts = chunk_partials(a.nrows(), par, |(r0, r1)| {
         let mut g = Mat::<f64>::zeros(k, k);
         super::gram_lower(g.as_mut(), a.subrows(r0, r1 - r0), Par::Seq);
         g
-    };
-    let parts: Vec<Mat<f64>> = match par {
-        Par::Seq => (0..chunks.len()).map(partial).collect(),
-        Par::Rayon(_) => (0..chunks.len()).into_par_iter().map(partial).collect(),
-    };
+    });
     for j in 0..k {
         for i in j..k {
             let mut s = 0.0;

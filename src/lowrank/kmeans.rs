@@ -517,6 +517,23 @@ fn sqdist(a: &[f64], b: &[f64]) -> f64 {
 /// Relative slack of the bounds for the rounding of the GEMM distances.
 const SLACK: f64 = 1e-13;
 
+/// The index of the smallest of `ds`, that value and the second smallest (the first index
+/// wins ties; ∞ when there are fewer values).
+#[inline]
+fn best_two(ds: impl Iterator<Item = f64>) -> (usize, f64, f64) {
+    let (mut b1, mut d1, mut d2) = (0usize, f64::INFINITY, f64::INFINITY);
+    for (c, v) in ds.enumerate() {
+        if v < d1 {
+            d2 = d1;
+            d1 = v;
+            b1 = c;
+        } else if v < d2 {
+            d2 = v;
+        }
+    }
+    (b1, d1, d2)
+}
+
 /// Nearest and second-nearest centre of the points `ps` (positions into `p`), by GEMM in
 /// blocks: `(label, d², second d²)` per point (second = ∞ when k = 1). The nearest distance
 /// is exact when it is at the rounding level (coincident points are exactly 0 apart).
@@ -543,16 +560,7 @@ fn nearest_two(
             &mut buf,
         );
         for jj in 0..block.len() {
-            let (mut b1, mut d1, mut d2) = (0usize, f64::INFINITY, f64::INFINITY);
-            for (c, &v) in g.col(jj).iter().enumerate() {
-                if v < d1 {
-                    d2 = d1;
-                    d1 = v;
-                    b1 = c;
-                } else if v < d2 {
-                    d2 = v;
-                }
-            }
+            let (b1, d1, d2) = best_two(g.col(jj).iter().copied());
             out.push((b1 as u32, d1, d2));
         }
     }
@@ -932,16 +940,7 @@ fn first_assignment(p: &Points<'_>, xn: &[f64], centers: &Mat<f64>, cnorm: &[f64
         for jj in 0..w {
             let (i, q) = (b0 + jj, ch.q0 + b0 + jj);
             let e = SLACK * (xn[q] + cm);
-            let (mut b1, mut d1, mut d2) = (0usize, f64::INFINITY, f64::INFINITY);
-            for (c, &v) in g.col(jj).iter().enumerate() {
-                if v < d1 {
-                    d2 = d1;
-                    d1 = v;
-                    b1 = c;
-                } else if v < d2 {
-                    d2 = v;
-                }
-            }
+            let (b1, d1, d2) = best_two(g.col(jj).iter().copied());
             ch.labels[i] = b1 as u32;
             ch.u[i] = (d1 + e).sqrt();
             ch.l[i] = (d2 - e).max(0.0).sqrt();
