@@ -56,7 +56,7 @@
 //! bit-identical for the same input and seed whatever `par` is.
 
 use super::{LowRank, SparsePart};
-use crate::linalg::{Mat, MatRef, Par, dense};
+use crate::linalg::{Mat, MatMut, MatRef, Par, dense};
 use crate::{Error, Result};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -764,13 +764,14 @@ impl<'a, 'p> Ctx<'a, 'p> {
         }
     }
 
-    /// Calls `f(j, x, t, z, hits, sumsq)` for each of the `w` columns `cols`, with x the
-    /// compact column (#dcp values, zero padded), t = x − Q z its residual (#dcp values, zero
-    /// padded), z = Qᵀ (x − s_prev) (r values), `hits` the bitset of the entries with
-    /// |t| ≥ `lo`, and `sumsq` the sum of t² over the other entries (four lanes,
-    /// in a fixed order). For `Cols::Range`, `sp` is the position of the first previous sparse
-    /// entry of the first column and is advanced past the block.
-    #[allow(clippy::type_complexity)]
+    /// Calls `f(j, x, t, hits, sumsq)` for each of the `w` columns `cols`, with x the compact
+    /// column (#dc values or more; zero beyond #dc), t = x − Q z its residual (#dcp values, zero
+    /// beyond #dc), `hits` the bitset of the entries with |t| ≥ `lo`, and `sumsq` the sum of t²
+    /// over the other entries (four lanes, in a fixed order). z = Qᵀ (x − s_prev) (r values per
+    /// column) goes to `zout` (r by w, column-major) when given. For `Cols::Range`, `sp` is the
+    /// position of the first previous sparse entry of the first column and is advanced past the
+    /// block.
+    #[allow(clippy::too_many_arguments)]
     fn for_each_residual(
         &self,
         cols: Cols<'_>,
@@ -778,7 +779,8 @@ impl<'a, 'p> Ctx<'a, 'p> {
         lo: f64,
         sp: &mut usize,
         sc: &mut Scratch,
-        mut f: impl FnMut(usize, &[f64], &[f64], &[f64], &[u64], f64),
+        zout: Option<&mut [f64]>,
+        mut f: impl FnMut(usize, &[f64], &[f64], &[u64], f64),
     ) {
         let prob = self.prob;
         let (dc, dcp, r) = (prob.dc, prob.dcp, self.r);
@@ -799,12 +801,17 @@ impl<'a, 'p> Ctx<'a, 'p> {
             (a, b)
         };
         if r <= SMALL_RANK {
+            let mut zout = zout;
             for jj in 0..w {
                 let j = cols.get(jj);
                 let (a, b) = entries_of(j, sp);
                 let Scratch {
                     xpad, t, z, hits, ..
                 } = sc;
+                let z = match zout.as_deref_mut() {
+                    Some(zo) => &mut zo[jj * r..(jj + 1) * r],
+                    None => &mut z[..],
+                };
                 let x = prob.col_padded(j, xpad);
                 let sumsq = residual_col(
                     self.avx2,
@@ -820,75 +827,95 @@ impl<'a, 'p> Ctx<'a, 'p> {
                     t,
                     hits,
                 );
-                f(j, x, t, z, hits, sumsq);
+                f(j, x, t, hits, sumsq);
             }
             return;
         }
-        // Blocked GEMMs for larger ranks.
+        // Blocked GEMMs for larger ranks: Z = Qᵀ X_b, corrected for the previous sparse part,
+        // then T = X_b − Q Z. A range of columns is read where X lies (no copy); a list of
+        // columns is gathered into `xb`.
         let q = self.q;
-        for jj in 0..w {
-            let col = sc
-                .xb
-                .col_mut(jj)
-                .try_as_col_major_mut()
-                .expect("owned Mat is column-major");
-            col.as_slice_mut()[..dc].copy_from_slice(&prob.col(cols.get(jj))[..dc]);
-        }
-        let xb = sc.xb.as_ref().subrows(0, dc).subcols(0, w);
+        let Scratch {
+            xb, tb, zb, hits, ..
+        } = sc;
+        let xblk: MatRef<'_, f64> = match cols {
+            Cols::Range(j0) => prob.block(j0, w),
+            Cols::List(list) => {
+                for (jj, &j) in list[..w].iter().enumerate() {
+                    cslice_mut(xb.as_mut(), jj)[..dc].copy_from_slice(&prob.col(j)[..dc]);
+                }
+                xb.as_ref().subcols(0, w)
+            }
+        };
+        let mut zm = match zout {
+            Some(zo) => MatMut::from_column_major_slice_mut(&mut zo[..r * w], r, w),
+            None => zb.as_mut().subcols_mut(0, w),
+        };
         dense::matmul(
-            sc.zb.as_mut().subcols_mut(0, w),
+            zm.as_mut(),
             dense::Accum::Replace,
             q.transpose(),
-            xb,
+            xblk.subrows(0, dc),
             1.0,
             Par::Seq,
         );
         for jj in 0..w {
             let (a, b) = entries_of(cols.get(jj), sp);
+            let zc = cslice_mut(zm.as_mut(), jj);
             for p in a..b {
                 let k = unpack(s.idx[p]).1;
                 let v = s.val[p];
-                for c in 0..r {
-                    sc.zb[(c, jj)] -= v * self.qr[k * r + c];
+                for (zv, qv) in zc.iter_mut().zip(&self.qr[k * r..(k + 1) * r]) {
+                    *zv -= v * qv;
                 }
             }
         }
-        sc.tb
-            .as_mut()
-            .subrows_mut(0, dc)
-            .subcols_mut(0, w)
-            .copy_from(xb);
-        dense::matmul(
-            sc.tb.as_mut().subrows_mut(0, dc).subcols_mut(0, w),
-            dense::Accum::Add,
-            q,
-            sc.zb.as_ref().subcols(0, w),
-            -1.0,
-            Par::Seq,
-        );
-        for jj in 0..w {
-            let x = cslice(sc.xb.as_ref(), jj);
-            let t = cslice(sc.tb.as_ref(), jj);
-            let z = cslice(sc.zb.as_ref(), jj);
-            let sumsq = masks(self.avx2, t, lo, &mut sc.hits);
-            f(cols.get(jj), x, t, z, &sc.hits, sumsq);
+        let tm = tb.as_mut().subrows_mut(0, dc).subcols_mut(0, w);
+        if gemm_replace_is_exact(dc, w, r) {
+            // T_b = Q Z into the buffer, then t = x − t fused with the masks: the same bits as
+            // the copy of X_b followed by T_b += −1 · Q Z (the GEMM rounds its product the same
+            // in both modes, and x + (−p) = x − p; `tests::replace_gemm_then_subtract_is_exact`).
+            dense::matmul(tm, dense::Accum::Replace, q, zm.as_ref(), 1.0, Par::Seq);
+            for jj in 0..w {
+                let x = cslice(xblk, jj);
+                let t = cslice_mut(tb.as_mut(), jj);
+                let sumsq = sub_masks(self.avx2, &x[..dc], t, lo, hits);
+                f(cols.get(jj), x, t, hits, sumsq);
+            }
+        } else {
+            // Shapes where faer takes its matrix-vector or small-matrix kernels: the copy and
+            // the accumulating GEMM, as always.
+            let mut tm = tm;
+            tm.copy_from(xblk.subrows(0, dc));
+            dense::matmul(tm, dense::Accum::Add, q, zm.as_ref(), -1.0, Par::Seq);
+            for jj in 0..w {
+                let x = cslice(xblk, jj);
+                let t = cslice(tb.as_ref(), jj);
+                let sumsq = masks(self.avx2, t, lo, hits);
+                f(cols.get(jj), x, t, hits, sumsq);
+            }
         }
     }
 
-    /// Runs `f` over all columns of chunk `(j0, j1)` in blocks.
-    #[allow(clippy::type_complexity)]
+    /// Runs `f` over all columns of chunk `(j0, j1)` in blocks; z of the chunk's columns goes
+    /// to `zs` (r by j1 − j0, column-major) when given.
     fn for_chunk(
         &self,
         (j0, j1): (usize, usize),
         lo: f64,
         sc: &mut Scratch,
-        mut f: impl FnMut(usize, &[f64], &[f64], &[f64], &[u64], f64),
+        mut zs: Option<&mut [f64]>,
+        mut f: impl FnMut(usize, &[f64], &[f64], &[u64], f64),
     ) {
+        let r = self.r;
         let mut sp = self.s_prev.start_of(j0);
         let mut j = j0;
         while j < j1 {
             let w = (j1 - j).min(BLOCK);
-            self.for_each_residual(Cols::Range(j), w, lo, &mut sp, sc, &mut f);
+            let zout = zs
+                .as_deref_mut()
+                .map(|z| &mut z[(j - j0) * r..(j - j0 + w) * r]);
+            self.for_each_residual(Cols::Range(j), w, lo, &mut sp, sc, zout, &mut f);
             j += w;
         }
     }
@@ -909,7 +936,6 @@ impl<'a, 'p> Ctx<'a, 'p> {
         let lo = f64::from_bits(key_lo.max(1));
         let width = chunks.first().map(|c| c.1 - c.0).unwrap_or(1);
         let work = |ci: usize, zs: &mut [f64]| -> ChunkPass {
-            let j0 = chunks[ci].0;
             let (a, b) = chunks[ci];
             let expect = (b - a) * expected_per_col + 64;
             let mut out = ChunkPass {
@@ -919,13 +945,9 @@ impl<'a, 'p> Ctx<'a, 'p> {
                 c: vec![0.0; dcp * dcp],
             };
             let mut sc = self.scratch();
-            self.for_chunk(chunks[ci], lo, &mut sc, |j, x, t, z, hits, sumsq| {
-                let o = (j - j0) * r;
-                for (a, b) in zs[o..o + r].iter_mut().zip(z) {
-                    *a = *b;
-                }
+            self.for_chunk(chunks[ci], lo, &mut sc, Some(zs), |j, x, t, hits, sumsq| {
                 out.sumsq += sumsq;
-                emit_candidates(self.avx2, t, x, hits, pack(j, 0), &mut out);
+                emit_candidates(self.avx2, t, x, dcp, hits, pack(j, 0), &mut out);
             });
             out
         };
@@ -966,7 +988,8 @@ impl<'a, 'p> Ctx<'a, 'p> {
                     f64::INFINITY,
                     &mut sp,
                     &mut sc,
-                    |_, _, t, _, _, _| {
+                    None,
+                    |_, _, t, _, _| {
                         keys.extend(t.iter().map(|v| v.abs().to_bits()).filter(|&k| k >= floor));
                     },
                 );
@@ -994,18 +1017,22 @@ impl<'a, 'p> Ctx<'a, 'p> {
             dc as f64 * card as f64 / nc as f64
         } else {
             let mean = s_prev.idx.len() as f64 / nc as f64;
-            let mut sq = 0.0f64;
-            let mut p = 0;
-            while p < s_prev.idx.len() {
-                let j = s_prev.idx[p] >> 32;
-                let mut q = p;
-                while q < s_prev.idx.len() && s_prev.idx[q] >> 32 == j {
-                    q += 1;
+            // Σ (entries per column)², in integers: the same value as the f64 sum, whose
+            // partial sums are integers below 2^53 and so exact.
+            let mut sq = 0u64;
+            let mut run = 0u64;
+            let mut prev = u64::MAX;
+            for &i in &s_prev.idx {
+                let j = i >> 32;
+                if j != prev {
+                    sq += run * run;
+                    run = 0;
+                    prev = j;
                 }
-                sq += ((q - p) as f64).powi(2);
-                p = q;
+                run += 1;
             }
-            (sq / nc as f64 - mean * mean).max(mean)
+            sq += run * run;
+            (sq as f64 / nc as f64 - mean * mean).max(mean)
         };
         let sd = (ns as f64 * var_c).sqrt();
         let k = (mu + 3.0 * sd + 8.0).ceil() as usize;
@@ -1037,7 +1064,7 @@ impl<'a, 'p> Ctx<'a, 'p> {
             let hists = dense::par_map(chunks.len(), par, |ci| {
                 let mut h = vec![0u64; 1 << 16];
                 let mut sc = self.scratch();
-                self.for_chunk(chunks[ci], f64::INFINITY, &mut sc, |_, _, t, _, _, _| {
+                self.for_chunk(chunks[ci], f64::INFINITY, &mut sc, None, |_, _, t, _, _| {
                     for &v in t {
                         let key = v.abs().to_bits();
                         if key == 0 {
@@ -1089,6 +1116,23 @@ fn cslice<'a>(m: MatRef<'a, f64>, c: usize) -> &'a [f64] {
         .try_as_col_major()
         .expect("column-major buffer")
         .as_slice()
+}
+
+/// Column `c` of a column-major matrix as a mutable slice.
+#[inline]
+fn cslice_mut(m: MatMut<'_, f64>, c: usize) -> &mut [f64] {
+    m.col_mut(c)
+        .try_as_col_major_mut()
+        .expect("column-major buffer")
+        .as_slice_mut()
+}
+
+/// Whether faer's m by k times k by n product is computed by its blocked kernel (n ≥ 2 and
+/// m·n·k above its 16³ small-matrix threshold; `linalg::matmul_entries_shape_independent`),
+/// which rounds each entry's sum the same whether it replaces or adds to the destination.
+#[inline]
+fn gemm_replace_is_exact(m: usize, n: usize, k: usize) -> bool {
+    n >= 2 && k >= 2 && m.saturating_mul(n).saturating_mul(k) > 16 * 16 * 16
 }
 
 /// The fused residual of one column for small ranks: `z = Qᵀx − Σ_(k,v) v·Q[k,:]` over the
@@ -1152,9 +1196,32 @@ fn masks(avx2: bool, t: &[f64], lo: f64, hits: &mut [u64]) -> f64 {
     kernels::masks_generic(t, lo, hits)
 }
 
-/// Appends the candidates of a column (in row order) and adds `t_k · x` to column k of C.
+/// `t = x − t` over the #dc values of `x` (the rest of `t` is zero and stays so), with the
+/// candidate masks and the non-candidates' sum of squares as [`masks`] (bit-identical to
+/// subtracting first and calling [`masks`]).
 #[inline]
-fn emit_candidates(avx2: bool, t: &[f64], x: &[f64], hits: &[u64], base: u64, out: &mut ChunkPass) {
+fn sub_masks(avx2: bool, x: &[f64], t: &mut [f64], lo: f64, hits: &mut [u64]) -> f64 {
+    #[cfg(target_arch = "x86_64")]
+    if avx2 {
+        // SAFETY: the CPU supports AVX2 and FMA (`has_avx2_fma`).
+        return unsafe { kernels::sub_masks_avx2(x, t, lo, hits) };
+    }
+    let _ = avx2;
+    kernels::sub_masks_generic(x, t, lo, hits)
+}
+
+/// Appends the candidates of a column (in row order) and adds `t_k · x` to column k of C
+/// (leading dimension `ldc`; the entries of `x`, #dc or more, give the rows updated).
+#[inline]
+fn emit_candidates(
+    avx2: bool,
+    t: &[f64],
+    x: &[f64],
+    ldc: usize,
+    hits: &[u64],
+    base: u64,
+    out: &mut ChunkPass,
+) {
     let n = x.len();
     for (w, &word) in hits.iter().enumerate() {
         let mut bits = word;
@@ -1164,7 +1231,7 @@ fn emit_candidates(avx2: bool, t: &[f64], x: &[f64], hits: &[u64], base: u64, ou
             let v = t[k];
             out.cand_idx.push(base | k as u64);
             out.cand_val.push(v);
-            let col = &mut out.c[k * n..(k + 1) * n];
+            let col = &mut out.c[k * ldc..k * ldc + n];
             #[cfg(target_arch = "x86_64")]
             if avx2 {
                 // SAFETY: the CPU supports AVX2 and FMA (`has_avx2_fma`).
@@ -1180,16 +1247,14 @@ fn emit_candidates(avx2: bool, t: &[f64], x: &[f64], hits: &[u64], base: u64, ou
 /// mask/sum and axpy versions give bit-identical results (same lanes, plain multiplies and
 /// adds); the fused residual uses FMA and so differs from the generic one in rounding.
 mod kernels {
-    /// `y += v · x` (lengths a multiple of 4).
+    /// `y += v · x` (multiply, then add; over the common length).
     pub(super) fn axpy_generic(y: &mut [f64], v: f64, x: &[f64]) {
-        for (yv, xv) in y.chunks_exact_mut(4).zip(x.chunks_exact(4)) {
-            for l in 0..4 {
-                yv[l] += v * xv[l];
-            }
+        for (yv, xv) in y.iter_mut().zip(x) {
+            *yv += v * xv;
         }
     }
 
-    /// As [`axpy_generic`] (multiply, then add).
+    /// As [`axpy_generic`] (multiply, then add: bit-identical).
     ///
     /// # Safety
     /// The CPU must support AVX2.
@@ -1197,7 +1262,8 @@ mod kernels {
     #[target_feature(enable = "avx2,fma")]
     pub(super) unsafe fn axpy_avx2(y: &mut [f64], v: f64, x: &[f64]) {
         use std::arch::x86_64::*;
-        let n = y.len().min(x.len()) / 4 * 4;
+        let len = y.len().min(x.len());
+        let n = len / 4 * 4;
         let vv = _mm256_set1_pd(v);
         let (yp, xp) = (y.as_mut_ptr(), x.as_ptr());
         let mut e = 0;
@@ -1209,6 +1275,72 @@ mod kernels {
             }
             e += 4;
         }
+        axpy_generic(&mut y[n..len], v, &x[n..len]);
+    }
+
+    /// `t[i] = x[i] − t[i]` for i < #x, then [`masks_generic`] of `t` (whose entries beyond #x
+    /// are zero: they are never candidates and add +0.0 to their lanes, so they are skipped).
+    pub(super) fn sub_masks_generic(x: &[f64], t: &mut [f64], lo: f64, hits: &mut [u64]) -> f64 {
+        hits.fill(0);
+        let mut acc = [0.0f64; 4];
+        for (k, (tv, &xv)) in t.iter_mut().zip(x).enumerate() {
+            let v = xv - *tv;
+            *tv = v;
+            if v.abs() >= lo {
+                hits[k / 64] |= 1 << (k % 64);
+            } else {
+                acc[k % 4] += v * v;
+            }
+        }
+        (acc[0] + acc[1]) + (acc[2] + acc[3])
+    }
+
+    /// As [`sub_masks_generic`], bit-identical.
+    ///
+    /// # Safety
+    /// The CPU must support AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    pub(super) unsafe fn sub_masks_avx2(
+        x: &[f64],
+        t: &mut [f64],
+        lo: f64,
+        hits: &mut [u64],
+    ) -> f64 {
+        use std::arch::x86_64::*;
+        let len = x.len().min(t.len()).min(hits.len() * 64);
+        let n4 = len / 4;
+        hits.fill(0);
+        let lov = _mm256_set1_pd(lo);
+        let absmask = _mm256_castsi256_pd(_mm256_set1_epi64x(0x7fff_ffff_ffff_ffff));
+        let mut acc = _mm256_setzero_pd();
+        let (xp, tp) = (x.as_ptr(), t.as_mut_ptr());
+        for i4 in 0..n4 {
+            // SAFETY: 4·i4 + 4 <= len <= both lengths.
+            unsafe {
+                let tv = _mm256_sub_pd(
+                    _mm256_loadu_pd(xp.add(4 * i4)),
+                    _mm256_loadu_pd(tp.add(4 * i4)),
+                );
+                _mm256_storeu_pd(tp.add(4 * i4), tv);
+                let m = _mm256_cmp_pd::<_CMP_GE_OQ>(_mm256_and_pd(tv, absmask), lov);
+                hits[i4 / 16] |= (_mm256_movemask_pd(m) as u64) << (4 * (i4 % 16));
+                acc = _mm256_add_pd(acc, _mm256_andnot_pd(m, _mm256_mul_pd(tv, tv)));
+            }
+        }
+        let mut lanes = [0.0f64; 4];
+        // SAFETY: `lanes` holds 4 f64.
+        unsafe { _mm256_storeu_pd(lanes.as_mut_ptr(), acc) };
+        for k in 4 * n4..len {
+            let v = x[k] - t[k];
+            t[k] = v;
+            if v.abs() >= lo {
+                hits[k / 64] |= 1 << (k % 64);
+            } else {
+                lanes[k % 4] += v * v;
+            }
+        }
+        (lanes[0] + lanes[1]) + (lanes[2] + lanes[3])
     }
 
     /// The bitset of |t| ≥ lo and Σ t² over the other entries, in four lanes.
@@ -1527,6 +1659,75 @@ mod tests {
                 assert_eq!(select(&pass, card).s.idx, want);
             }
         }
+    }
+
+    /// The GEMM path's shortcut: `T = Q·Z` (replace) followed by `x − t` gives the bits of the
+    /// copy `T = X` followed by `T += −1·Q·Z`, wherever `gemm_replace_is_exact` holds; and the
+    /// fused subtraction with masks equals the subtraction followed by the plain masks.
+    #[test]
+    fn replace_gemm_then_subtract_is_exact() {
+        let mut checked = 0;
+        for &m in &[9usize, 13, 72, 76, 79, 80, 81] {
+            for &k in &[9usize, 13, 25, 34, 60] {
+                for &n in &[2usize, 3, 17, 64, 214, 256] {
+                    if k > m || !gemm_replace_is_exact(m, n, k) {
+                        continue;
+                    }
+                    let q = lcg_mat(m, k, (m * 1000 + k) as u64);
+                    let z = lcg_mat(k, n, (k * 1000 + n) as u64);
+                    let x = lcg_mat(m, n, (m * 7 + n) as u64);
+                    let mut old = x.clone();
+                    dense::matmul(
+                        old.as_mut(),
+                        dense::Accum::Add,
+                        q.as_ref(),
+                        z.as_ref(),
+                        -1.0,
+                        Par::Seq,
+                    );
+                    let mut new = Mat::<f64>::zeros(m, n);
+                    dense::matmul(
+                        new.as_mut(),
+                        dense::Accum::Replace,
+                        q.as_ref(),
+                        z.as_ref(),
+                        1.0,
+                        Par::Seq,
+                    );
+                    let mp = m.div_ceil(4) * 4;
+                    for j in 0..n {
+                        let xc: Vec<f64> = (0..m).map(|i| x[(i, j)]).collect();
+                        let mut t: Vec<f64> = (0..mp)
+                            .map(|i| if i < m { new[(i, j)] } else { 0.0 })
+                            .collect();
+                        let mut want: Vec<f64> = (0..mp)
+                            .map(|i| if i < m { old[(i, j)] } else { 0.0 })
+                            .collect();
+                        let lo = 0.3;
+                        let mut h1 = vec![0u64; mp.div_ceil(64)];
+                        let mut h2 = h1.clone();
+                        let a = kernels::masks_generic(&want, lo, &mut h1);
+                        let b = sub_masks(has_avx2_fma(), &xc, &mut t, lo, &mut h2);
+                        let c = kernels::sub_masks_generic(
+                            &xc,
+                            &mut (0..mp)
+                                .map(|i| if i < m { new[(i, j)] } else { 0.0 })
+                                .collect::<Vec<_>>(),
+                            lo,
+                            &mut h1.clone(),
+                        );
+                        for (u, v) in want.iter_mut().zip(&t) {
+                            assert_eq!(u.to_bits(), v.to_bits(), "m {m} k {k} n {n}");
+                        }
+                        assert_eq!(a.to_bits(), b.to_bits());
+                        assert_eq!(a.to_bits(), c.to_bits());
+                        assert_eq!(h1, h2);
+                    }
+                    checked += 1;
+                }
+            }
+        }
+        assert!(checked > 50);
     }
 
     #[test]
