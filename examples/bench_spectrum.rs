@@ -1,5 +1,6 @@
 //! Spectrum stage benchmark: `cargo run --release --example bench_spectrum -- MESH [runs] [threads] [block]`.
-//! Env knobs for experiments: BENCH_K (pairs, 200), NOLAG, RTOL (or `none`), CTOL, GUARDS.
+//! Env knobs for experiments: BENCH_K (pairs, 200), LAG (the lagged step; NOLAG the unlagged
+//! one, the default), RTOL (or `none`), CTOL, GUARDS.
 //! `scripts/bench_spectrum_vs_scipy.py` runs it beside scipy `eigsh`.
 use meshsal::Progress;
 use meshsal::linalg::par_for_threads;
@@ -20,7 +21,7 @@ fn main() {
     let par = par_for_threads(threads);
     let mut opts = EigsOptions {
         block,
-        lagged: std::env::var("NOLAG").is_err(),
+        lagged: std::env::var("LAG").is_ok() && std::env::var("NOLAG").is_err(),
         ..EigsOptions::default()
     };
     if let Ok(t) = std::env::var("RTOL") {

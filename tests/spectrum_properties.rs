@@ -121,11 +121,11 @@ fn permutation_scaling_determinism_and_variants() {
     let ss = spectrum(&sc, k);
     let want: Vec<f64> = s.values.iter().map(|x| x / 9.0).collect();
     assert!(max_rel_diff(&ss.values, &want) < 1e-10);
-    // unlagged reorthogonalization and block size 8 agree
+    // lagged reorthogonalization and block size 8 agree
     let (l, mass) = (cotan_laplacian(&m), mass_voronoi(&m));
     for opts in [
         EigsOptions {
-            lagged: false,
+            lagged: true,
             ..Default::default()
         },
         EigsOptions {
@@ -158,8 +158,8 @@ fn permutation_scaling_determinism_and_variants() {
 
 /// The thread count does not change a single bit: the orthogonalization's products run over
 /// row chunks fixed by n with their partials added in order, and the check works column by
-/// column. 10242 vertices = 10 row chunks; block 4 (the fused kernel)
-/// and 8, lagged and not.
+/// column. 10242 vertices = 10 row chunks; block 4 (the hand-written kernels)
+/// and 8, unlagged (the default) and lagged.
 #[test]
 fn one_and_two_threads_give_the_same_bits() {
     let m = meshsal::mesh::generate::bumpy_sphere(5, &meshsal::mesh::generate::demo_bumps());
@@ -171,7 +171,7 @@ fn one_and_two_threads_give_the_same_bits() {
             ..Default::default()
         },
         EigsOptions {
-            lagged: false,
+            lagged: true,
             ..Default::default()
         },
     ] {

@@ -7,23 +7,31 @@
 //! a restart), `B` the b by b coupling to the residual block and `E` the last b columns of
 //! the identity.
 //!
-//! A block step (`Krylov::step_lagged`, the default) costs one multi-right-hand-side solve
-//! and ONE pass over the basis:
+//! A block step (`Krylov::step`, the default) costs one multi-right-hand-side solve and two
+//! passes over the basis:
 //!
-//! 1. `W = A q̃` for the current block q̃;
+//! 1. `W = A q` for the current block q;
 //! 2. local three-term step against the two most recent blocks;
-//! 3. one fused pass over row chunks of the basis ([`super::kernels`]) that applies the
-//!    previous step's classical Gram–Schmidt correction to q̃ (and, through the Krylov
-//!    relation, to W) and measures the projections of W on the basis — the full
-//!    reorthogonalization of classical Gram–Schmidt, lagged by one step, so that the basis
-//!    streams from memory once per step instead of twice;
+//! 3. one blocked classical Gram–Schmidt pass against the whole basis — the projection
+//!    `g = Vᵀ W`, then the update `W −= V g`, both by the hand-written kernels of
+//!    [`super::kernels`] (4·j·n·b flops for a basis of j columns) — and a second pass only
+//!    when a column norm dropped by more than 1/√2 (none on the shared meshes);
 //! 4. block orthonormalization by CholQR2, with a column-by-column Gram–Schmidt fallback
 //!    (rank-revealing: a deficient column is replaced by a random vector) when the block is
-//!    ill-conditioned; a block that the lagged correction would move too much is
-//!    re-orthogonalized explicitly (two passes) and its step redone (`rescue_block`).
+//!    ill-conditioned.
 //!
-//! The unlagged step (`Krylov::step`: local step, one blocked CGS pass, a second one only when
-//! a column norm dropped by more than 1/√2) starts every cycle and is available as an option.
+//! The lagged step (`Krylov::step_lagged`, [`KrylovSchurParams::lagged`]) is the option:
+//! it streams the basis once per step instead of twice, with one fused pass
+//! ([`super::kernels::fused_correct_project`]) that applies the previous step's
+//! Gram–Schmidt correction to the current block (and, through the Krylov relation, to W)
+//! and measures the projections of W — the full reorthogonalization of classical
+//! Gram–Schmidt lagged by one step, at 6·j·n·b flops; a block that the lagged correction
+//! would move too much is re-orthogonalized explicitly (two passes) and its step redone
+//! (`rescue_block`). On this project's machine (Zen 1, one core's vector units for two
+//! threads) the unlagged step is faster: its two passes are bound by memory bandwidth at
+//! one thread (~10.5 GFLOP/s against the fused pass's ~14.5) and by the FMA units at two
+//! (~20 GFLOP/s, the same as the fused pass), so its 2/3 of the flops win at both (dinosaur,
+//! 14k vertices: orthogonalization 0.98 → 0.85 s at one thread).
 //!
 //! When the basis is full — and at 1/2 and 3/4 of a cycle that may be the last — a
 //! Rayleigh–Ritz on `T_m` gives Ritz pairs; a pair has converged when its cheap residual
@@ -79,7 +87,8 @@ pub struct KrylovSchurParams {
     /// Seed of the deterministic start block.
     pub seed: u64,
     /// Lagged (one-pass) reorthogonalization: each block's Gram–Schmidt correction is applied
-    /// in the next step's single fused pass over the basis (see [`largest_eigenpairs`]).
+    /// in the next step's single fused pass over the basis (module docs); `false` = the
+    /// two-pass classical Gram–Schmidt step.
     pub lagged: bool,
     /// Parallelism of the dense kernels.
     pub par: Par,
@@ -190,9 +199,20 @@ fn cgs_pass(basis: MatRef<'_, f64>, mut w: MatMut<'_, f64>, par: Par) -> Mat<f64
     if basis.ncols() == 0 {
         return h;
     }
-    matmul_tn(h.as_mut(), Accum::Replace, basis, w.rb(), 1.0, par);
-    matmul_rows(w.rb_mut(), Accum::Add, basis, h.as_ref(), -1.0, par);
+    if cgs_kernels(basis, w.rb()) {
+        super::kernels::project(basis, w.rb(), h.as_mut(), par);
+        super::kernels::update(basis, h.as_ref(), w, par);
+    } else {
+        matmul_tn(h.as_mut(), Accum::Replace, basis, w.rb(), 1.0, par);
+        matmul_rows(w.rb_mut(), Accum::Add, basis, h.as_ref(), -1.0, par);
+    }
     h
+}
+
+/// Whether the hand-written Gram–Schmidt passes of [`super::kernels`] apply: a supported
+/// block width and contiguous columns.
+fn cgs_kernels(basis: MatRef<'_, f64>, w: MatRef<'_, f64>) -> bool {
+    super::kernels::cgs_supported(w.ncols()) && basis.row_stride() == 1 && w.row_stride() == 1
 }
 
 /// Fills `x` (one column) with a random unit vector orthogonal to `basis`.
@@ -713,19 +733,14 @@ impl<'a, Op: BlockOperator> Krylov<'a, Op> {
             // local three-term step
             if lo < j0 {
                 let tc = self.t.as_ref().submatrix(lo, j0, j0 - lo, b).to_owned();
-                matmul_rows(
-                    w.rb_mut(),
-                    Accum::Add,
-                    left.rb().subcols(lo, j0 - lo),
-                    tc.as_ref(),
-                    -1.0,
-                    par,
-                );
+                let vl = left.rb().subcols(lo, j0 - lo);
+                if cgs_kernels(vl, w.rb()) {
+                    super::kernels::update(vl, tc.as_ref(), w.rb_mut(), par);
+                } else {
+                    matmul_rows(w.rb_mut(), Accum::Add, vl, tc.as_ref(), -1.0, par);
+                }
             }
-            let vj = left.rb().subcols(j0, b);
-            let mut aj = Mat::<f64>::zeros(b, b);
-            matmul_tn(aj.as_mut(), Accum::Replace, vj, w.rb(), 1.0, par);
-            matmul_rows(w.rb_mut(), Accum::Add, vj, aj.as_ref(), -1.0, par);
+            let aj = cgs_pass(left.rb().subcols(j0, b), w.rb_mut(), par);
             let norms0 = col_norms(w.rb());
             // full classical Gram–Schmidt pass
             let mut h = cgs_pass(left.rb(), w.rb_mut(), par);

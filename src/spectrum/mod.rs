@@ -176,7 +176,8 @@ pub struct EigsOptions {
     /// Use the dense solver when n ≤ `dense_factor · (k + guard)`.
     pub dense_factor: usize,
     /// One fused pass over the basis per block step (lagged reorthogonalization) instead of
-    /// two (classical Gram–Schmidt): half the memory traffic of the dominant cost.
+    /// two (classical Gram–Schmidt): half the memory traffic of the dominant cost but 3/2 of
+    /// its flops, which made it slower here ([`lanczos`] module docs); off by default.
     pub lagged: bool,
 }
 
@@ -197,7 +198,7 @@ impl Default for EigsOptions {
             max_restarts: 60,
             inertia_check: true,
             dense_factor: 3,
-            lagged: true,
+            lagged: false,
         }
     }
 }
