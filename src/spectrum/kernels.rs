@@ -630,9 +630,19 @@ unsafe fn project_avx2_b4(v: MatRef<'_, f64>, w: MatRef<'_, f64>, g: &mut [[f64;
             let mut c = 0;
             while c + 2 <= j {
                 let (v0, v1) = (col(v, c).add(r0), col(v, c + 1).add(r0));
+                // the next pair's rows, fetched while this pair is summed
+                let (p0, p1) = if c + 4 <= j {
+                    (col(v, c + 2).add(r0), col(v, c + 3).add(r0))
+                } else {
+                    (v0, v1)
+                };
                 let mut acc = [_mm256_setzero_pd(); 8];
                 let mut r = 0;
                 while r < rows4 {
+                    if r % 8 == 0 {
+                        _mm_prefetch::<_MM_HINT_T0>(p0.add(r) as *const i8);
+                        _mm_prefetch::<_MM_HINT_T0>(p1.add(r) as *const i8);
+                    }
                     let a0 = _mm256_loadu_pd(v0.add(r));
                     let a1 = _mm256_loadu_pd(v1.add(r));
                     for k in 0..4 {
@@ -705,7 +715,18 @@ unsafe fn update_avx2_b4(v: MatRef<'_, f64>, g: &[[f64; 4]], mut w: MatMut<'_, f
                 let g1 = _mm256_loadu_pd(g[c + 1].as_ptr());
                 let g2 = _mm256_loadu_pd(g[c + 2].as_ptr());
                 let g3 = _mm256_loadu_pd(g[c + 3].as_ptr());
+                // the next four columns' rows, fetched while these are applied
+                let pf: [*const f64; 4] = if c + 8 <= j {
+                    std::array::from_fn(|t| col(c + 4 + t).add(r0))
+                } else {
+                    [v0, v1, v2, v3]
+                };
                 for r in 0..rows {
+                    if r % 8 == 0 {
+                        for p in pf {
+                            _mm_prefetch::<_MM_HINT_T0>(p.add(r) as *const i8);
+                        }
+                    }
                     let mut x = _mm256_loadu_pd(pw.add(4 * r));
                     x = _mm256_fnmadd_pd(_mm256_broadcast_sd(&*v0.add(r)), g0, x);
                     x = _mm256_fnmadd_pd(_mm256_broadcast_sd(&*v1.add(r)), g1, x);

@@ -791,7 +791,7 @@ fn laplacian_times(l: &SparseMatrix, phi: crate::linalg::MatRef<'_, f64>, par: P
     }
     let run = |(a, dst): (usize, MatMut<'_, f64>)| {
         let w = dst.ncols();
-        sparse::mul_mat_into(l, phi.subcols(a, w), dst, Accum::Replace, Par::Seq);
+        sparse::mul_mat_rowmajor_into(l, phi.subcols(a, w), dst);
     };
     match par {
         Par::Seq => views.into_iter().for_each(run),
