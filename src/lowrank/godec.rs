@@ -51,6 +51,23 @@
 //! - Ties in |T| are broken by position: the entry with the smaller column-major index of the
 //!   working orientation wins. Exact zeros are never stored in S (fewer than `card` entries then).
 //!
+//! One iteration, step by step:
+//! 1. BRP on the #dc × #dc Gram matrix (no pass over X).
+//! 2. The threshold estimate: the residual of ~1% of the columns (strided sample), to get a
+//!    safe lower bound of the `card`-th largest |T|.
+//! 3. The main pass, the only full pass over X, in fixed column chunks (in parallel): per
+//!    column z = Qᵀ(x − s_prev) (straight into the output Z), t = x − Q z, the candidates
+//!    |t| ≥ the bound with their contributions t·x to C = X S̃ᵀ, and Σ t² of the rest. Ranks
+//!    ≤ 8 use one fused AVX2 kernel per column. Larger ranks work on blocks of 256 columns
+//!    with two GEMMs: `Z = Qᵀ X_b` read from X where it lies (no copy), then `T = Q Z` into a
+//!    buffer and `t = x − t` fused with the candidate masks; this gives the bits of "copy X_b,
+//!    then `T += −1·Q Z`", because faer rounds each entry's product the same whether it replaces
+//!    or adds, and `x + (−p) = x − p` (only where faer's blocked kernel runs; the
+//!    matrix-vector and small-matrix shapes keep the copy and the accumulating GEMM).
+//! 4. The selection of S among the candidates (`select_nth_unstable` on their keys).
+//! 5. The next Gram matrix: `S Sᵀ` and the correction of C for the rejected candidates are
+//!    independent and run side by side on two threads.
+//!
 //! Determinism: the random test matrices come from ChaCha8 seeded with `seed`; all parallel
 //! work is split into chunks fixed by the shape and reduced in chunk order, so the output is
 //! bit-identical for the same input and seed whatever `par` is.
@@ -534,8 +551,21 @@ fn run(prob: &Problem<'_>, params: &GodecParams, par: Par) -> Result<RunOut> {
                 *a += b;
             }
         }
-        correct_rejected(prob, &sel.rejected, &mut c);
-        g = next_gram(&g0, &c, dcp, &s, dc);
+        // S Sᵀ and the correction of C are independent: side by side on two threads.
+        let ss = match par {
+            Par::Seq => {
+                correct_rejected(prob, &sel.rejected, &mut c);
+                sparse_gram(&s, dc)
+            }
+            Par::Rayon(_) => {
+                rayon::join(
+                    || sparse_gram(&s, dc),
+                    || correct_rejected(prob, &sel.rejected, &mut c),
+                )
+                .0
+            }
+        };
+        g = next_gram(&g0, &c, dcp, &ss, dc);
         prev_key = sel.threshold;
         it += 1;
     }
@@ -589,31 +619,34 @@ impl StallWatch {
     }
 }
 
-/// `G0 − C − Cᵀ + S Sᵀ`, exactly symmetric. `c` is column-major with leading dimension `ldc`.
-fn next_gram(g0: &Mat<f64>, c: &[f64], ldc: usize, s: &Sparse, dc: usize) -> Mat<f64> {
-    // S Sᵀ = Σ_j s_j s_jᵀ, lower triangle, column-major dc × dc.
+/// The lower triangle of `S Sᵀ = Σ_j s_j s_jᵀ` (#dc by #dc, column-major; each entry summed
+/// over the columns j in order).
+fn sparse_gram(s: &Sparse, dc: usize) -> Vec<f64> {
     let mut ss = vec![0.0f64; dc * dc];
-    let mut p = 0;
     let n = s.idx.len();
-    let mut ks: Vec<usize> = Vec::with_capacity(dc);
+    let mut p = 0;
     while p < n {
         let j = s.idx[p] >> 32;
-        let mut q = p;
-        ks.clear();
+        let mut q = p + 1;
         while q < n && s.idx[q] >> 32 == j {
-            ks.push(unpack(s.idx[q]).1);
             q += 1;
         }
-        let vals = &s.val[p..q];
-        for (b, (&kb, &vb)) in ks.iter().zip(vals).enumerate() {
-            let col = &mut ss[kb * dc..(kb + 1) * dc];
+        let (idx, vals) = (&s.idx[p..q], &s.val[p..q]);
+        for (b, (&ib, &vb)) in idx.iter().zip(vals).enumerate() {
+            let col = &mut ss[unpack(ib).1 * dc..][..dc];
             // rows ka ≥ kb (the entries of a column are sorted by row)
-            for (&ka, &va) in ks[b..].iter().zip(&vals[b..]) {
-                col[ka] += va * vb;
+            for (&ia, &va) in idx[b..].iter().zip(&vals[b..]) {
+                col[unpack(ia).1] += va * vb;
             }
         }
         p = q;
     }
+    ss
+}
+
+/// `G0 − C − Cᵀ + S Sᵀ`, exactly symmetric. `c` is column-major with leading dimension `ldc`,
+/// `ss` the lower triangle of `S Sᵀ` ([`sparse_gram`]).
+fn next_gram(g0: &Mat<f64>, c: &[f64], ldc: usize, ss: &[f64], dc: usize) -> Mat<f64> {
     let mut g = Mat::<f64>::zeros(dc, dc);
     for b in 0..dc {
         for a in b..dc {
@@ -722,7 +755,8 @@ struct Scratch {
     z: Vec<f64>,
     /// Candidate bitset (bit k set iff entry k is a candidate), 64 entries per word.
     hits: Vec<u64>,
-    /// GEMM path: compact block, residual block (#dcp rows, zero padded), Z block.
+    /// GEMM path: gathered block (allocated on first use), residual block (#dcp rows, zero
+    /// padded), Z block.
     xb: Mat<f64>,
     tb: Mat<f64>,
     zb: Mat<f64>,
@@ -758,7 +792,7 @@ impl<'a, 'p> Ctx<'a, 'p> {
             t: vec![0.0; dcp],
             z: vec![0.0; r],
             hits: vec![0; dcp.div_ceil(64)],
-            xb: Mat::zeros(if big { dcp } else { 0 }, if big { BLOCK } else { 0 }),
+            xb: Mat::zeros(0, 0),
             tb: Mat::zeros(if big { dcp } else { 0 }, if big { BLOCK } else { 0 }),
             zb: Mat::zeros(if big { r } else { 0 }, if big { BLOCK } else { 0 }),
         }
@@ -841,6 +875,9 @@ impl<'a, 'p> Ctx<'a, 'p> {
         let xblk: MatRef<'_, f64> = match cols {
             Cols::Range(j0) => prob.block(j0, w),
             Cols::List(list) => {
+                if xb.ncols() < w {
+                    *xb = Mat::zeros(dcp, BLOCK);
+                }
                 for (jj, &j) in list[..w].iter().enumerate() {
                     cslice_mut(xb.as_mut(), jj)[..dc].copy_from_slice(&prob.col(j)[..dc]);
                 }
@@ -1505,7 +1542,8 @@ mod kernels {
         let absmask = _mm256_castsi256_pd(_mm256_set1_epi64x(0x7fff_ffff_ffff_ffff));
         let mut sq = _mm256_setzero_pd();
         let tp = t.as_mut_ptr();
-        hits.fill(0);
+        // Every word below ⌈dcp/64⌉ is stored by the loop.
+        hits[dcp.div_ceil(64)..].fill(0);
         let mut word = 0u64;
         let mut i = 0;
         while i < dcp {
