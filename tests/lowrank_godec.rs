@@ -340,6 +340,12 @@ fn matches_literal_port_with_same_draws() {
     let mut p = GodecParams::new(12, k12);
     p.iter_max = 10;
     compare_with_literal(&x12, &p, 1e-9);
+    // Wide, no zero row, #rows not a multiple of 4, rank above the fused kernel's limit: the
+    // blocked GEMM path on X's own (unpadded) columns.
+    let (x81, _, _, k81) = synthetic(81, 700, 12, 0.05, 1e-2, 10);
+    let mut p = GodecParams::new(12, k81);
+    p.iter_max = 10;
+    compare_with_literal(&x81, &p, 1e-9);
 
     let (w, _, _, _) = synthetic(30, 400, 3, 0.03, 1e-2, 8);
     let mut wz = w.clone();
