@@ -177,12 +177,19 @@ pub struct Contours {
     acc: Vec<[LevelSums; 2]>,
     /// per level: number of segments
     nseg: Vec<u32>,
-    /// per point and model: distance to its level's barycentre
-    r: Vec<[f64; 2]>,
-    /// per level and model: barycentre, max distance, unit-weights flag (finish scratch)
+    /// per level: number of crossing points
+    npts: Vec<u32>,
+    /// finish scratch: per model, the points' distances to their level's barycentre and their
+    /// histogram weights, grouped by level (level j at `start[j]..start[j + 1]`), each level in
+    /// creation order
+    r: [Vec<f64>; 2],
+    w: [Vec<f64>; 2],
+    start: Vec<usize>,
+    /// per level and model: barycentre, unit-weights flag (finish scratch)
     cen: Vec<[[f64; 3]; 2]>,
-    rmax: Vec<[f64; 2]>,
     uniform: Vec<[bool; 2]>,
+    /// the bin thresholds of one level and model in distance space (finish scratch, bins + 1)
+    thr: Vec<f64>,
 }
 
 /// A crossing point on both models, with its histogram weights (Σ of the incident segments'
@@ -227,10 +234,13 @@ impl Contours {
             pts: Vec::new(),
             acc: vec![Default::default(); levels.len()],
             nseg: vec![0; levels.len()],
-            r: Vec::new(),
+            npts: vec![0; levels.len()],
+            r: Default::default(),
+            w: Default::default(),
+            start: vec![0; levels.len() + 1],
             cen: vec![Default::default(); levels.len()],
-            rmax: vec![Default::default(); levels.len()],
             uniform: vec![Default::default(); levels.len()],
+            thr: vec![0.0; bins.max(1) + 1],
         }
     }
     /// The levels t_j.
@@ -247,6 +257,7 @@ impl Contours {
         self.pts.clear();
         self.acc.fill(Default::default());
         self.nseg.fill(0);
+        self.npts.fill(0);
     }
     /// Number of segments of the current source (all levels).
     pub fn n_segments(&self) -> usize {
@@ -283,6 +294,7 @@ impl Contours {
         for j in lo + 1..hi + 1 {
             let t = self.levels[j as usize - 1];
             let s = (t - dp) / (dq - dp);
+            self.npts[j as usize - 1] += 1;
             self.pts.push(Point {
                 p: [lerp(ph, qh, s), lerp(pl, ql, s)],
                 w: [0.0; 2],
@@ -369,7 +381,7 @@ impl Contours {
         out_h[..nl * per].fill(0.0);
         out_l[..nl * per].fill(0.0);
         // barycentres: Σ (l/2)(p0 + p1) / Σ l, or with unit weights if every length is 0
-        let (cen, uniform, rmax) = (&mut self.cen, &mut self.uniform, &mut self.rmax);
+        let (cen, uniform) = (&mut self.cen, &mut self.uniform);
         let mut any_uniform = false;
         for j in 0..nl {
             for m in 0..2 {
@@ -381,7 +393,6 @@ impl Contours {
                     cen[j][m][k] = 0.5 * s.num[k] / s.tot;
                 }
             }
-            rmax[j] = [0.0; 2];
         }
         if any_uniform {
             // Σ_segments (p0 + p1)/2 / #segments = Σ_points cnt·p / Σ cnt
@@ -409,39 +420,42 @@ impl Contours {
                 }
             }
         }
-        // distances to the barycentre, and their max per level and model
-        self.r.clear();
+        // the points' distances to their barycentre and their weights, grouped by level (each
+        // level keeps the creation order, so every bin sums the same terms in the same order)
+        let start = &mut self.start;
+        start[0] = 0;
+        for j in 0..nl {
+            start[j + 1] = start[j] + self.npts[j] as usize;
+        }
+        let np = self.pts.len();
+        debug_assert_eq!(start[nl], np);
+        let [r0, r1] = &mut self.r;
+        let [w0, w1] = &mut self.w;
+        for v in [&mut *r0, &mut *r1, &mut *w0, &mut *w1] {
+            v.resize(np, 0.0);
+        }
+        let fill = &mut start[..nl];
         for pt in &self.pts {
             let j = pt.lvl as usize - 1;
-            let mut rr = [0.0; 2];
-            for m in 0..2 {
-                rr[m] = dist3(pt.p[m], cen[j][m]);
-                rmax[j][m] = rmax[j][m].max(rr[m]);
-            }
-            self.r.push(rr);
+            let q = fill[j];
+            fill[j] += 1;
+            let (c, u) = (&cen[j], uniform[j]);
+            r0[q] = dist3(pt.p[0], c[0]);
+            r1[q] = dist3(pt.p[1], c[1]);
+            w0[q] = if u[0] { 0.5 * pt.cnt } else { pt.w[0] };
+            w1[q] = if u[1] { 0.5 * pt.cnt } else { pt.w[1] };
         }
-        // histograms
+        // `fill` now holds each level's end, i.e. the start of the next one
         let edges = &self.bin_edges;
-        for (pt, rr) in self.pts.iter().zip(&self.r) {
-            let j = pt.lvl as usize - 1;
-            for (m, out) in [(0usize, &mut *out_h), (1, &mut *out_l)] {
-                let x = if rmax[j][m] > 0.0 {
-                    rr[m] / rmax[j][m]
-                } else {
-                    rr[m]
-                };
-                if (0.0..=1.0).contains(&x) {
-                    let w = if uniform[j][m] { 0.5 * pt.cnt } else { pt.w[m] };
-                    out[j * per + 1 + bin_in(x, edges)] += w;
-                }
-            }
-        }
         for j in 0..nl {
             if self.nseg[j] == 0 {
                 continue;
             }
+            let lv = if j == 0 { 0 } else { start[j - 1] }..start[j];
             for (m, out, radius) in [(0usize, &mut *out_h, rh), (1, &mut *out_l, rl)] {
                 let o = &mut out[j * per..(j + 1) * per];
+                let (r, w) = (&self.r[m][lv.clone()], &self.w[m][lv.clone()]);
+                histogram(r, w, edges, &mut self.thr, &mut o[1..]);
                 let hs: f64 = o[1..].iter().sum();
                 if hs > 0.0 {
                     for x in o[1..].iter_mut() {
@@ -452,6 +466,82 @@ impl Contours {
             }
         }
     }
+}
+
+/// The histogram of one contour on one model: `h[bin(r / rmax)] += w` over its points in
+/// order, rmax = max r, with numpy's bin of x = r/rmax (or of x = r when rmax = 0), x outside
+/// [0, 1] or NaN skipped.
+///
+/// - `r`, `w`  the points' distances to the barycentre and their weights (same length)
+/// - `edges`   the bin edges ([`bin_edges`]), `thr` scratch of the same length
+/// - `h`       the bins (added to)
+///
+/// With a finite rmax > 0 the bins are found without dividing: since x = fl(r/rmax) is
+/// monotone in r, "x ≥ e_k" is "r ≥ T_k" for the least double T_k with fl(T_k/rmax) ≥ e_k
+/// ([`bin_threshold`]), and numpy's bin (the number of inner edges ≤ x) is the k with
+/// T_k ≤ r < T_{k+1}. The guess `⌊r·(bins/rmax)⌋` is within one bin of it (as numpy's own
+/// `⌊x·bins⌋` is), and is corrected by up to two steps each way.
+#[inline(always)]
+fn histogram(r: &[f64], w: &[f64], edges: &[f64], thr: &mut [f64], h: &mut [f64]) {
+    let bins = edges.len() - 1;
+    let w = &w[..r.len()];
+    let h = &mut h[..bins];
+    // max in four lanes (max is exact, so any order gives the same value)
+    let mut mx = [0.0f64; 4];
+    let mut ch = r.chunks_exact(4);
+    for c in &mut ch {
+        for k in 0..4 {
+            mx[k] = mx[k].max(c[k]);
+        }
+    }
+    for &x in ch.remainder() {
+        mx[0] = mx[0].max(x);
+    }
+    let rmax = mx[0].max(mx[1]).max(mx[2].max(mx[3]));
+    let sc = bins as f64 / rmax;
+    if !(rmax > 0.0 && rmax.is_finite() && sc.is_finite()) {
+        // rmax = 0 (x = r), or a degenerate scale: the plain formula
+        let inv = rmax > 0.0;
+        for (&r, &w) in r.iter().zip(w) {
+            let x = if inv { r / rmax } else { r };
+            if (0.0..=1.0).contains(&x) {
+                h[bin_in(x, edges)] += w;
+            }
+        }
+        return;
+    }
+    let thr = &mut thr[..bins + 1];
+    thr[0] = 0.0;
+    for k in 1..bins {
+        thr[k] = bin_threshold(edges[k], rmax);
+    }
+    thr[bins] = f64::INFINITY;
+    for (&r, &w) in r.iter().zip(w) {
+        // r ≤ rmax, so x ∈ [0, 1] unless r is NaN
+        if r.is_nan() {
+            continue;
+        }
+        let mut g = ((r * sc) as usize).min(bins - 1);
+        g -= (r < thr[g]) as usize;
+        g -= (r < thr[g]) as usize;
+        g += (r >= thr[g + 1]) as usize;
+        g += (r >= thr[g + 1]) as usize;
+        h[g] += w;
+    }
+}
+
+/// The least double `c ≥ 0` with `fl(c / rmax) ≥ e`, for `e ∈ (0, 1]` and a finite
+/// `rmax > 0`: since `c ↦ fl(c / rmax)` is monotone, `fl(r / rmax) ≥ e ⟺ r ≥ c`.
+#[inline]
+fn bin_threshold(e: f64, rmax: f64) -> f64 {
+    let mut c = e * rmax;
+    while c / rmax < e {
+        c = c.next_up();
+    }
+    while c > 0.0 && c.next_down() / rmax >= e {
+        c = c.next_down();
+    }
+    c
 }
 
 #[inline(always)]
@@ -742,6 +832,56 @@ mod tests {
                 "edge {k}"
             );
         }
+    }
+
+    /// The division-free binning of [`histogram`] against numpy's formula `bin_in(r / rmax)`,
+    /// on random distances and on those at and next to every bin threshold.
+    #[test]
+    fn histogram_thresholds_match_division() {
+        let mut seed = 0x9e3779b97f4a7c15u64;
+        let mut rnd = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for bins in [1usize, 2, 3, 7, 15, 16, 40] {
+            let edges = bin_edges(bins);
+            let mut thr = vec![0.0; bins + 1];
+            for trial in 0..200 {
+                let scale = [1e-300, 1e-3, 0.7, 1.0, 3.0, 1e5, 1e300][trial % 7];
+                let mut r: Vec<f64> = (0..50).map(|_| rnd() * scale).collect();
+                let rmax = r.iter().fold(0.0f64, |a, &x| a.max(x));
+                // distances at, just below and just above every threshold
+                for k in 1..bins {
+                    let t = bin_threshold(edges[k], rmax);
+                    for x in [t.next_down(), t, t.next_up()] {
+                        if (0.0..=rmax).contains(&x) {
+                            r.push(x);
+                        }
+                    }
+                }
+                r.push(rmax);
+                r.push(0.0);
+                r.push(f64::NAN);
+                let w: Vec<f64> = (0..r.len()).map(|i| 1.0 + i as f64).collect();
+                let mut want = vec![0.0; bins];
+                for (&x, &wi) in r.iter().zip(&w) {
+                    let x = x / rmax;
+                    if (0.0..=1.0).contains(&x) {
+                        want[bin_in(x, &edges)] += wi;
+                    }
+                }
+                let mut got = vec![0.0; bins];
+                histogram(&r, &w, &edges, &mut thr, &mut got);
+                assert_eq!(got, want, "bins {bins} scale {scale}");
+            }
+        }
+        // rmax = 0: x = r
+        let edges = bin_edges(15);
+        let mut h = vec![0.0; 15];
+        histogram(&[0.0, 0.0], &[1.0, 2.0], &edges, &mut [0.0; 16], &mut h);
+        assert_eq!(h[0], 3.0);
     }
 
     #[test]
