@@ -157,10 +157,13 @@ impl Poly {
 /// A crossing point lies on an edge; it is the endpoint of the segments of the (one or two)
 /// faces that share the edge, so its histogram weight is the sum of their half lengths. The
 /// barycentre `Σ l·mid / Σ l` and the perimeter are summed per level while the segments are
-/// added; [`Contours::finish`] makes one pass over the points for the distances to the
-/// barycentre and one for the histograms. Points are computed along each edge from its lower
-/// to its higher vertex index. Same numbers as the per-face form of [`source_contours`] up to
-/// rounding.
+/// added; [`Contours::finish`] makes one pass over the points for their distances to the
+/// barycentre, grouping them (distance and weight, per model) by level with each level's
+/// creation order kept — so every bin sums the same terms in the same order as a pass over
+/// the points would — and then, per level and model, a contiguous pass for the max distance
+/// and one for the histogram, binned without a division per point (see `histogram`). Points are
+/// computed along each edge from its lower to its higher vertex index. Same numbers as the
+/// per-face form of [`source_contours`] up to rounding.
 ///
 /// Use: [`Contours::begin`] per source, [`Contours::add_face`] per face,
 /// [`Contours::finish`].
@@ -536,12 +539,24 @@ fn histogram(r: &[f64], w: &[f64], edges: &[f64], thr: &mut [f64], h: &mut [f64]
 fn bin_threshold(e: f64, rmax: f64) -> f64 {
     let mut c = e * rmax;
     while c / rmax < e {
-        c = c.next_up();
+        c = next_up(c);
     }
-    while c > 0.0 && c.next_down() / rmax >= e {
-        c = c.next_down();
+    while c > 0.0 && next_down(c) / rmax >= e {
+        c = next_down(c);
     }
     c
+}
+
+/// The next double above a finite `c ≥ 0` (`f64::next_up` is newer than the MSRV).
+#[inline]
+fn next_up(c: f64) -> f64 {
+    f64::from_bits(if c == 0.0 { 1 } else { c.to_bits() + 1 })
+}
+
+/// The next double below a finite `c > 0`.
+#[inline]
+fn next_down(c: f64) -> f64 {
+    f64::from_bits(c.to_bits() - 1)
 }
 
 #[inline(always)]
@@ -849,13 +864,13 @@ mod tests {
             let edges = bin_edges(bins);
             let mut thr = vec![0.0; bins + 1];
             for trial in 0..200 {
-                let scale = [1e-300, 1e-3, 0.7, 1.0, 3.0, 1e5, 1e300][trial % 7];
+                let scale = [1e-300, 1e-3, 0.7, 1.0, 3.0, 1e5, 1e300, 5e-320][trial % 8];
                 let mut r: Vec<f64> = (0..50).map(|_| rnd() * scale).collect();
                 let rmax = r.iter().fold(0.0f64, |a, &x| a.max(x));
                 // distances at, just below and just above every threshold
                 for k in 1..bins {
                     let t = bin_threshold(edges[k], rmax);
-                    for x in [t.next_down(), t, t.next_up()] {
+                    for x in [next_down(t), t, next_up(t)] {
                         if (0.0..=rmax).contains(&x) {
                             r.push(x);
                         }
