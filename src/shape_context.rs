@@ -193,6 +193,8 @@ pub struct Contours {
     uniform: Vec<[bool; 2]>,
     /// the bin thresholds of one level and model in distance space (finish scratch, bins + 1)
     thr: Vec<f64>,
+    /// the bins of one level's points (finish scratch)
+    gbuf: Vec<u32>,
 }
 
 /// A crossing point on both models, with its histogram weights (Σ of the incident segments'
@@ -244,6 +246,7 @@ impl Contours {
             cen: vec![Default::default(); levels.len()],
             uniform: vec![Default::default(); levels.len()],
             thr: vec![0.0; bins.max(1) + 1],
+            gbuf: Vec::new(),
         }
     }
     /// The levels t_j.
@@ -437,6 +440,7 @@ impl Contours {
         for v in [&mut *r0, &mut *r1, &mut *w0, &mut *w1] {
             v.resize(np, 0.0);
         }
+        self.gbuf.resize(np, 0);
         let fill = &mut start[..nl];
         for pt in &self.pts {
             let j = pt.lvl as usize - 1;
@@ -458,7 +462,7 @@ impl Contours {
             for (m, out, radius) in [(0usize, &mut *out_h, rh), (1, &mut *out_l, rl)] {
                 let o = &mut out[j * per..(j + 1) * per];
                 let (r, w) = (&self.r[m][lv.clone()], &self.w[m][lv.clone()]);
-                histogram(r, w, edges, &mut self.thr, &mut o[1..]);
+                histogram(r, w, edges, &mut self.thr, &mut self.gbuf, &mut o[1..]);
                 let hs: f64 = o[1..].iter().sum();
                 if hs > 0.0 {
                     for x in o[1..].iter_mut() {
@@ -485,7 +489,14 @@ impl Contours {
 /// T_k ≤ r < T_{k+1}. The guess `⌊r·(bins/rmax)⌋` is within one bin of it (as numpy's own
 /// `⌊x·bins⌋` is), and is corrected by up to two steps each way.
 #[inline(always)]
-fn histogram(r: &[f64], w: &[f64], edges: &[f64], thr: &mut [f64], h: &mut [f64]) {
+fn histogram(
+    r: &[f64],
+    w: &[f64],
+    edges: &[f64],
+    thr: &mut [f64],
+    gbuf: &mut [u32],
+    h: &mut [f64],
+) {
     let bins = edges.len() - 1;
     let w = &w[..r.len()];
     let h = &mut h[..bins];
@@ -519,17 +530,22 @@ fn histogram(r: &[f64], w: &[f64], edges: &[f64], thr: &mut [f64], h: &mut [f64]
         thr[k] = bin_threshold(edges[k], rmax);
     }
     thr[bins] = f64::INFINITY;
-    for (&r, &w) in r.iter().zip(w) {
-        // r ≤ rmax, so x ∈ [0, 1] unless r is NaN
-        if r.is_nan() {
-            continue;
+    // the bins first (independent per point), then the sums: the adds' addresses are then
+    // known early, and only the adds to one bin wait on each other
+    let gb = &mut gbuf[..r.len()];
+    for (g, &r) in gb.iter_mut().zip(r) {
+        // r ≤ rmax, so x ∈ [0, 1] unless r is NaN (no bin: `bins`)
+        let mut k = ((r * sc) as usize).min(bins - 1);
+        k -= (r < thr[k]) as usize;
+        k -= (r < thr[k]) as usize;
+        k += (r >= thr[k + 1]) as usize;
+        k += (r >= thr[k + 1]) as usize;
+        *g = if r.is_nan() { bins as u32 } else { k as u32 };
+    }
+    for (&g, &w) in gb.iter().zip(w) {
+        if let Some(x) = h.get_mut(g as usize) {
+            *x += w;
         }
-        let mut g = ((r * sc) as usize).min(bins - 1);
-        g -= (r < thr[g]) as usize;
-        g -= (r < thr[g]) as usize;
-        g += (r >= thr[g + 1]) as usize;
-        g += (r >= thr[g + 1]) as usize;
-        h[g] += w;
     }
 }
 
@@ -888,14 +904,21 @@ mod tests {
                     }
                 }
                 let mut got = vec![0.0; bins];
-                histogram(&r, &w, &edges, &mut thr, &mut got);
+                histogram(&r, &w, &edges, &mut thr, &mut vec![0; r.len()], &mut got);
                 assert_eq!(got, want, "bins {bins} scale {scale}");
             }
         }
         // rmax = 0: x = r
         let edges = bin_edges(15);
         let mut h = vec![0.0; 15];
-        histogram(&[0.0, 0.0], &[1.0, 2.0], &edges, &mut [0.0; 16], &mut h);
+        histogram(
+            &[0.0, 0.0],
+            &[1.0, 2.0],
+            &edges,
+            &mut [0.0; 16],
+            &mut [0; 2],
+            &mut h,
+        );
         assert_eq!(h[0], 3.0);
     }
 
