@@ -16,7 +16,7 @@ use meshsal::Progress;
 use meshsal::io::npy::{read_npy, write_npy_1d, write_npy_2d};
 use meshsal::io::read_clean_mesh;
 use meshsal::linalg::{Mat, Par};
-use meshsal::lowrank::godec::{GodecParams, GodecResult, godec};
+use meshsal::lowrank::godec::{GodecResult, godec};
 use meshsal::lowrank::rank::{RankParams, estimate_rank};
 use meshsal::saliency::{Params, RankChoice, Subspace, saliency, subspace_matrix};
 use meshsal::stats::median;
@@ -129,15 +129,7 @@ fn main() {
             continue;
         }
         let card = params.card_factor * n_vertices(&x);
-        let gp = GodecParams {
-            power: params.godec_power,
-            iter_max: params.godec_iter_max,
-            error_bound: params.godec_error_bound,
-            stall_window: params.godec_stall_window,
-            stall_tol: params.godec_stall_tol,
-            seed: params.seed,
-            ..GodecParams::new(rank, card.min(x.nrows() * x.ncols()))
-        };
+        let gp = params.godec_params(rank, card.min(x.nrows() * x.ncols()));
         for &threads in &threads {
             let par = meshsal::linalg::par_for_threads(threads);
             let mut per_it = Vec::new();

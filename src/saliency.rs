@@ -132,6 +132,22 @@ impl Default for Params {
     }
 }
 
+impl Params {
+    /// The GoDec parameters of these settings for rank `rank` and sparse budget `card` (the
+    /// number of entries S may hold, clamped to the matrix size by the caller).
+    pub fn godec_params(&self, rank: usize, card: usize) -> GodecParams {
+        GodecParams {
+            power: self.godec_power,
+            iter_max: self.godec_iter_max,
+            error_bound: self.godec_error_bound,
+            stall_window: self.godec_stall_window,
+            stall_tol: self.godec_stall_tol,
+            seed: self.seed,
+            ..GodecParams::new(rank, card)
+        }
+    }
+}
+
 /// Smallest component the method runs on; smaller ones get saliency 0 and a warning.
 pub const MIN_COMPONENT_VERTICES: usize = 20;
 
@@ -464,15 +480,7 @@ fn decompose(
         }
     };
     sp.set_message(format!("GoDec r = {}", used.rank));
-    let gp = GodecParams {
-        power: params.godec_power,
-        iter_max: params.godec_iter_max,
-        error_bound: params.godec_error_bound,
-        stall_window: params.godec_stall_window,
-        stall_tol: params.godec_stall_tol,
-        seed: params.seed,
-        ..GodecParams::new(used.rank, card.min(x.nrows() * x.ncols()))
-    };
+    let gp = params.godec_params(used.rank, card.min(x.nrows() * x.ncols()));
     let res = godec(x, &gp, par)?;
     let s = saliency_from_sparse(&res.sparse)?;
     sp.finish_and_clear();
