@@ -57,6 +57,20 @@ pub fn matmul_entries_shape_independent(m: usize, n: usize, k: usize) -> bool {
     m == 1 || (n >= 2 && k >= 2 && m.saturating_mul(n).saturating_mul(k) > 16 * 16 * 16)
 }
 
+/// Whether the CPU has AVX2 and FMA: the requirement of our hand-vectorized kernels, checked
+/// at run time before each dispatch (false off x86_64).
+#[inline]
+pub fn has_avx2_fma() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
 /// `dst = alpha · lhs · rhs` (`Accum::Replace`) or `dst += alpha · lhs · rhs` (`Accum::Add`).
 ///
 /// - `dst`  m by n

@@ -63,11 +63,11 @@ pub fn for_row_chunks(
 
 /// `partial((start, end))` for every chunk of [`row_chunks`]`(n)`, in chunk order (computed
 /// in parallel under `Par::Rayon`); the caller adds them in that order.
-fn chunk_partials(
+pub(crate) fn chunk_partials<T: Send>(
     n: usize,
     par: Par,
-    partial: impl Fn((usize, usize)) -> Mat<f64> + Sync + Send,
-) -> Vec<Mat<f64>> {
+    partial: impl Fn((usize, usize)) -> T + Sync + Send,
+) -> Vec<T> {
     let chunks = row_chunks(n);
     super::dense::par_map(chunks.len(), par, |c| partial(chunks[c]))
 }

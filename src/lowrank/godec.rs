@@ -723,19 +723,6 @@ impl Cols<'_> {
     }
 }
 
-/// Whether the CPU has AVX2 and FMA (for the kernels' dispatch).
-#[inline]
-fn has_avx2_fma() -> bool {
-    #[cfg(target_arch = "x86_64")]
-    {
-        std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
-    }
-    #[cfg(not(target_arch = "x86_64"))]
-    {
-        false
-    }
-}
-
 /// One iteration's fixed data: the basis Q (#dc by r) and the previous sparse part.
 struct Ctx<'a, 'p> {
     prob: &'a Problem<'p>,
@@ -780,7 +767,7 @@ impl<'a, 'p> Ctx<'a, 'p> {
             qr,
             r,
             s_prev,
-            avx2: has_avx2_fma(),
+            avx2: crate::linalg::has_avx2_fma(),
         }
     }
 
@@ -1164,12 +1151,12 @@ fn cslice_mut(m: MatMut<'_, f64>, c: usize) -> &mut [f64] {
         .as_slice_mut()
 }
 
-/// Whether faer's m by k times k by n product is computed by its blocked kernel (n ≥ 2 and
-/// m·n·k above its 16³ small-matrix threshold; `linalg::matmul_entries_shape_independent`),
-/// which rounds each entry's sum the same whether it replaces or adds to the destination.
+/// Whether faer's m by k times k by n product is computed by its blocked kernel
+/// ([`crate::linalg::matmul_entries_shape_independent`] with m ≥ 2, so not its dot-product
+/// path), which rounds each entry's sum the same whether it replaces or adds to the destination.
 #[inline]
 fn gemm_replace_is_exact(m: usize, n: usize, k: usize) -> bool {
-    n >= 2 && k >= 2 && m.saturating_mul(n).saturating_mul(k) > 16 * 16 * 16
+    m >= 2 && crate::linalg::matmul_entries_shape_independent(m, n, k)
 }
 
 /// The fused residual of one column for small ranks: `z = Qᵀx − Σ_(k,v) v·Q[k,:]` over the
@@ -1745,7 +1732,7 @@ mod tests {
                         let mut h1 = vec![0u64; mp.div_ceil(64)];
                         let mut h2 = h1.clone();
                         let a = kernels::masks_generic(&want, lo, &mut h1);
-                        let b = sub_masks(has_avx2_fma(), &xc, &mut t, lo, &mut h2);
+                        let b = sub_masks(crate::linalg::has_avx2_fma(), &xc, &mut t, lo, &mut h2);
                         let c = kernels::sub_masks_generic(
                             &xc,
                             &mut (0..mp)
@@ -1791,7 +1778,7 @@ mod tests {
             .collect();
         let mut h1 = vec![0u64; 2];
         let a = kernels::masks_generic(&t, 0.5, &mut h1);
-        if has_avx2_fma() {
+        if crate::linalg::has_avx2_fma() {
             let mut h2 = vec![0u64; 2];
             // SAFETY: checked just above.
             let b = unsafe { kernels::masks_avx2(&t, 0.5, &mut h2) };
@@ -1805,7 +1792,7 @@ mod tests {
 
     #[test]
     fn fused_residual_matches_generic() {
-        if !has_avx2_fma() {
+        if !crate::linalg::has_avx2_fma() {
             return;
         }
         let (dcp, r) = (68usize, 3usize);

@@ -374,8 +374,7 @@ fn kernel_b4(
 ) {
     #[cfg(target_arch = "x86_64")]
     {
-        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
-        {
+        if crate::linalg::has_avx2_fma() {
             // SAFETY: the CPU supports AVX2 and FMA (checked just above).
             unsafe { fused_avx2_b4(v, j0, a, cq, dw, q, w, g) };
             return;
@@ -397,8 +396,7 @@ fn kernel_generic<const B: usize>(
 ) {
     #[cfg(target_arch = "x86_64")]
     {
-        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
-        {
+        if crate::linalg::has_avx2_fma() {
             // SAFETY: the CPU supports AVX2 and FMA (checked just above).
             unsafe { fused_avx2::<B>(v, j0, a, cq, dw, q, w, g) };
             return;
@@ -762,21 +760,9 @@ unsafe fn update_avx2_b4(v: MatRef<'_, f64>, g: &[[f64; 4]], mut w: MatMut<'_, f
     }
 }
 
-/// Whether the CPU has AVX2 and FMA (the hand-vectorized kernels' requirement).
-fn has_avx2_fma() -> bool {
-    #[cfg(target_arch = "x86_64")]
-    {
-        std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
-    }
-    #[cfg(not(target_arch = "x86_64"))]
-    {
-        false
-    }
-}
-
 fn project_chunk<const B: usize>(v: MatRef<'_, f64>, w: MatRef<'_, f64>, g: &mut [[f64; B]]) {
     #[cfg(target_arch = "x86_64")]
-    if has_avx2_fma() {
+    if crate::linalg::has_avx2_fma() {
         // SAFETY: the CPU supports AVX2 and FMA (checked just above); `g` is B wide, and
         // the B = 4 kernel is only called when B is 4.
         unsafe {
@@ -794,7 +780,7 @@ fn project_chunk<const B: usize>(v: MatRef<'_, f64>, w: MatRef<'_, f64>, g: &mut
 
 fn update_chunk<const B: usize>(v: MatRef<'_, f64>, g: &[[f64; B]], w: MatMut<'_, f64>) {
     #[cfg(target_arch = "x86_64")]
-    if has_avx2_fma() {
+    if crate::linalg::has_avx2_fma() {
         // SAFETY: as in `project_chunk`.
         unsafe {
             if B == 4 {
@@ -816,9 +802,7 @@ fn project_width<const B: usize>(
     par: Par,
 ) {
     let j = v.ncols();
-    let chunks = row_chunks(v.nrows());
-    let parts = crate::linalg::dense::par_map(chunks.len(), par, |c| {
-        let (r0, r1) = chunks[c];
+    let parts = crate::linalg::rows::chunk_partials(v.nrows(), par, |(r0, r1)| {
         let mut gr = vec![[0.0f64; B]; j];
         project_chunk::<B>(v.subrows(r0, r1 - r0), w.subrows(r0, r1 - r0), &mut gr);
         gr
