@@ -413,7 +413,20 @@ fn distances(p: &Points<'_>, xn: &[f64], cs: MatRef<'_, f64>) -> Mat<f64> {
     out
 }
 
-/// Greedy k-means++ seeding: #dims by k_used centres.
+/// k-means++ seeding: #dims by k_used centres. Each step draws `trials` candidates by D²
+/// sampling and keeps the one of lowest "potential", then lowers D² with it.
+///
+/// The potential of candidate t is, as this function has always computed it (kept so that
+/// every rank estimate stays bit for bit the same), `Σ_{i < trials} min(D²(i), ‖x_t − c_i‖²)`
+/// over the first `trials` points — not scikit-learn's greedy potential `Σ_q min(D²(q),
+/// ‖x_q − c_t‖²)`. It needs the candidates' distances to the first `trials` points only.
+///
+/// D² is then lowered with the kept candidate c. Where the triangle inequality proves that c is
+/// no closer to a point q than its current centre o(q), the new D²(q) is the old one and the
+/// distance is not computed: q is skipped when `‖c − o(q)‖² ≥ 4 (D²(q) + e_q)`, e_q = 1e-10 ·
+/// (‖x_q‖² + the largest centre or candidate norm²), far above the rounding of the GEMM
+/// distances (≈ 1e-14 of the same). Every distance used is the entry the full distance matrix
+/// would hold, bit for bit ([`candidate_distances`]), so the result is that of computing all.
 fn kmeanspp(p: &Points<'_>, xn: &[f64], k: usize, rng: &mut impl Rng) -> Mat<f64> {
     let (d, n) = (p.dim(), p.len());
     let trials = 2 + (k as f64).ln().floor() as usize;
@@ -431,8 +444,15 @@ fn kmeanspp(p: &Points<'_>, xn: &[f64], k: usize, rng: &mut impl Rng) -> Mat<f64
         .iter()
         .copied()
         .collect();
+    // The centre that gave D²(q), and the largest centre or candidate norm².
+    let mut owner = vec![0u32; n];
+    let mut cmax: f64 = col_slice(&centers, 0).iter().map(|v| v * v).sum();
     let mut used = 1;
     let mut cand = Mat::<f64>::zeros(d, trials);
+    let mut gap = vec![0.0f64; k];
+    let mut need: Vec<usize> = Vec::with_capacity(n);
+    let mut scratch = DistScratch::new(d, trials, n);
+    let firsts: Vec<usize> = (0..trials.min(n)).collect();
     while used < k {
         let total: f64 = dist.iter().sum();
         if total <= 0.0 {
@@ -457,13 +477,19 @@ fn kmeanspp(p: &Points<'_>, xn: &[f64], k: usize, rng: &mut impl Rng) -> Mat<f64
                 .expect("owned Mat is column-major");
             p.get(pick, col.as_slice_mut());
         }
-        let dc = distances(p, xn, cand.as_ref());
+        // As `distances` computes them.
+        let cn: Vec<f64> = (0..trials)
+            .map(|c| cand.col(c).iter().map(|v| v * v).sum())
+            .collect();
+        cmax = cn.iter().cloned().fold(cmax, f64::max);
+        // The potentials (see above): distances to the first `trials` points.
+        let dfirst = candidate_distances(p, xn, cand.as_ref(), &cn, &firsts, &mut scratch);
         let mut best = 0;
         let mut best_pot = f64::INFINITY;
         for t in 0..trials {
             let pot: f64 = dist
                 .iter()
-                .zip(dc.col(t).iter())
+                .zip(dfirst.col(t).iter())
                 .map(|(a, b)| a.min(*b))
                 .sum();
             if pot < best_pot {
@@ -471,14 +497,107 @@ fn kmeanspp(p: &Points<'_>, xn: &[f64], k: usize, rng: &mut impl Rng) -> Mat<f64
                 best = t;
             }
         }
-        for (a, b) in dist.iter_mut().zip(dc.row(best).iter()) {
-            *a = a.min(*b);
+        // The points the kept candidate may bring closer.
+        let cb = col_slice(&cand, best);
+        for (a, g) in gap.iter_mut().enumerate().take(used) {
+            *g = sqdist(col_slice(&centers, a), cb) * (1.0 - 1e-9);
+        }
+        need.clear();
+        for q in 0..n {
+            let e = 1e-10 * (xn[q] + cmax);
+            if gap[owner[q] as usize] < 4.0 * (dist[q] + e) * (1.0 + 1e-9) {
+                need.push(q);
+            }
+        }
+        let dn = candidate_distances(p, xn, cand.as_ref(), &cn, &need, &mut scratch);
+        for (i, &q) in need.iter().enumerate() {
+            let v = dn[(best, i)];
+            if v < dist[q] {
+                dist[q] = v;
+                owner[q] = used as u32;
+            }
         }
         let src = cand.col(best).to_owned();
         centers.col_mut(used).copy_from(&src);
         used += 1;
     }
     centers.as_ref().subcols(0, used).to_owned()
+}
+
+/// Buffers of [`candidate_distances`]: the output (t by ≤ #points), a GEMM block (t by
+/// KBLOCK), gathered points (#dims by KBLOCK), a block's point list.
+struct DistScratch {
+    out: Mat<f64>,
+    g: Mat<f64>,
+    buf: Mat<f64>,
+    block: Vec<usize>,
+}
+
+impl DistScratch {
+    fn new(d: usize, t: usize, n: usize) -> Self {
+        DistScratch {
+            out: Mat::zeros(t, n),
+            g: Mat::zeros(t, KBLOCK),
+            buf: Mat::zeros(d, KBLOCK),
+            block: Vec::with_capacity(KBLOCK),
+        }
+    }
+}
+
+/// The squared distances from the columns of `cs` (#dims by t, norms² `cn`) to the points
+/// `sel` (increasing positions): t by #sel (column i for `sel[i]`, in `scratch.out`), each
+/// bit for bit the entry that [`distances`] gives for the same point. `distances` computes
+/// blocks of KBLOCK consecutive points; where faer's entries do not depend on the columns
+/// beside them ([`crate::linalg::matmul_entries_shape_independent`] for that block), the
+/// points are gathered into blocks of their own (padded by repeating the last point to the
+/// size where that holds); a block of `distances` where it does not hold (a short last one)
+/// is computed whole, as there.
+fn candidate_distances<'s>(
+    p: &Points<'_>,
+    xn: &[f64],
+    cs: MatRef<'_, f64>,
+    cn: &[f64],
+    sel: &[usize],
+    scratch: &'s mut DistScratch,
+) -> MatRef<'s, f64> {
+    let (d, n, t) = (p.dim(), p.len(), cs.ncols());
+    let DistScratch { out, g, buf, block } = scratch;
+    let independent = |q: usize| {
+        let b0 = q / KBLOCK * KBLOCK;
+        crate::linalg::matmul_entries_shape_independent(t, (n - b0).min(KBLOCK), d)
+    };
+    let mut i = 0;
+    while i < sel.len() {
+        if !independent(sel[i]) {
+            // The points of this block of `distances`, computed as there.
+            let b0 = sel[i] / KBLOCK * KBLOCK;
+            let w = (n - b0).min(KBLOCK);
+            gemm_dist(p, xn, Sel::Range(b0, w), cs, cn, g, buf);
+            while i < sel.len() && sel[i] < b0 + w {
+                out.col_mut(i).copy_from(g.col(sel[i] - b0));
+                i += 1;
+            }
+            continue;
+        }
+        block.clear();
+        let start = i;
+        while i < sel.len() && block.len() < KBLOCK && independent(sel[i]) {
+            block.push(sel[i]);
+            i += 1;
+        }
+        let m = block.len();
+        let last = block[m - 1];
+        while block.len() < KBLOCK
+            && !crate::linalg::matmul_entries_shape_independent(t, block.len(), d)
+        {
+            block.push(last);
+        }
+        gemm_dist(p, xn, Sel::List(block), cs, cn, g, buf);
+        out.as_mut()
+            .subcols_mut(start, m)
+            .copy_from(g.as_ref().subcols(0, m));
+    }
+    out.as_ref().subcols(0, sel.len())
 }
 
 struct Run {
@@ -1128,4 +1247,69 @@ fn plain_chunk(p: &Points<'_>, ch: Chunk<'_>, cols: &[&[f64]]) -> Vec<(usize, u3
         }
     }
     moves
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Points with varied magnitudes, #dims by n.
+    fn points(d: usize, n: usize, seed: u64) -> Mat<f64> {
+        let mut s = seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1;
+        Mat::from_fn(d, n, |i, _| {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            ((s >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * (1.0 + (i % 5) as f64)
+        })
+    }
+
+    /// `candidate_distances` of any increasing selection gives the bits of the same entries of
+    /// `distances`, with and without a point order, for point counts whose last block of
+    /// `distances` is short (faer's small-matrix kernel there) or long.
+    #[test]
+    fn candidate_distances_are_the_entries_of_distances() {
+        for &(d, n, t) in &[
+            (81usize, 523usize, 5usize),
+            (80, 260, 3),
+            (7, 9, 2),
+            (13, 700, 6),
+        ] {
+            let x = points(d, n, (d * n) as u64);
+            let cs = points(d, t, 7 + t as u64);
+            let order: Vec<usize> = (0..n).rev().collect();
+            for ord in [None, Some(&order[..])] {
+                let p = Points {
+                    x: x.as_ref(),
+                    order: ord,
+                };
+                let xn = point_norms(&p);
+                let cn: Vec<f64> = (0..t)
+                    .map(|c| cs.col(c).iter().map(|v| v * v).sum())
+                    .collect();
+                let all = distances(&p, &xn, cs.as_ref());
+                let mut scratch = DistScratch::new(d, t, n);
+                let sels: Vec<Vec<usize>> = vec![
+                    (0..n).collect(),
+                    (0..n).step_by(3).collect(),
+                    (0..n).filter(|q| q % 7 == 1 || *q + 4 >= n).collect(),
+                    vec![0],
+                    vec![n - 1],
+                    (0..t.min(n)).collect(),
+                ];
+                for sel in &sels {
+                    let got = candidate_distances(&p, &xn, cs.as_ref(), &cn, sel, &mut scratch);
+                    for (i, &q) in sel.iter().enumerate() {
+                        for c in 0..t {
+                            assert_eq!(
+                                got[(c, i)].to_bits(),
+                                all[(c, q)].to_bits(),
+                                "d {d} n {n} t {t} point {q} centre {c}"
+                            );
+                        }
+                    }
+                }
+            }
+        }
+    }
 }

@@ -1,0 +1,82 @@
+//! The rank estimate (k-means + numerical rank) on the cached Loc and Glo subspaces of
+//! `godec_bits` (not a timed test): `cargo run --release --example rank_bits -- MESH CACHE_DIR
+//! [runs] [threads]`. CACHE_DIR must hold `godec_bits`' `.npy` files for MESH (run that first).
+//! Prints per subspace a hash of the k-means output bits (centres, labels, inertia, iterations)
+//! and the rank, and the median time of `estimate_rank` and of the k-means alone.
+use meshsal::io::npy::read_npy;
+use meshsal::linalg::Mat;
+use meshsal::lowrank::kmeans::{KMeansParams, kmeans};
+use meshsal::lowrank::rank::{RankParams, estimate_rank};
+use meshsal::saliency::Params;
+use meshsal::stats::median;
+use std::path::Path;
+use std::time::Instant;
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let stem = Path::new(&args[1])
+        .file_stem()
+        .unwrap()
+        .to_string_lossy()
+        .to_string();
+    let cache = Path::new(&args[2]);
+    let runs: usize = args.get(3).map_or(3, |s| s.parse().unwrap());
+    let threads: usize = args.get(4).map_or(2, |s| s.parse().unwrap());
+    let par = meshsal::linalg::par_for_threads(threads);
+    let params = Params::default();
+    for sub in ["local", "global"] {
+        let (sh, v) = read_npy(&cache.join(format!("{stem}_{sub}_x.npy"))).unwrap();
+        let x = Mat::from_fn(sh[0], sh[1], |i, j| v[i * sh[1] + j]);
+        let rp = RankParams {
+            seed: params.seed,
+            ..params.rank.clone()
+        };
+        let kp = KMeansParams {
+            k: rp.n_clusters.clamp(1, x.ncols()),
+            restarts: rp.restarts,
+            max_iter: rp.max_iter,
+            tol: rp.tol,
+            seed: rp.seed,
+            sample: rp.kmeans_sample,
+            exhaustive: false,
+        };
+        let (mut te, mut tk) = (vec![], vec![]);
+        let mut h = 0xcbf2_9ce4_8422_2325u64;
+        let mut rank = 0;
+        let mut its = 0;
+        for _ in 0..runs {
+            let t = Instant::now();
+            rank = estimate_rank(x.as_ref(), &rp, par).unwrap().rank;
+            te.push(t.elapsed().as_secs_f64());
+            let t = Instant::now();
+            let km = kmeans(x.as_ref(), &kp, par).unwrap();
+            tk.push(t.elapsed().as_secs_f64());
+            its = km.iterations;
+            h = 0xcbf2_9ce4_8422_2325u64;
+            let mut word = |w: u64| {
+                for b in w.to_le_bytes() {
+                    h ^= b as u64;
+                    h = h.wrapping_mul(0x100_0000_01b3);
+                }
+            };
+            for j in 0..km.centers.ncols() {
+                for i in 0..km.centers.nrows() {
+                    word(km.centers[(i, j)].to_bits());
+                }
+            }
+            for &l in &km.labels {
+                word(l as u64);
+            }
+            word(km.inertia.to_bits());
+            word(km.iterations as u64);
+            word(km.best_restart as u64);
+        }
+        println!(
+            "{sub:6} {}x{}: {threads} thread(s): kmeans hash {h:016x}, rank {rank}, {its} Lloyd it; estimate_rank {:.3} s, kmeans {:.3} s (medians of {runs})",
+            x.nrows(),
+            x.ncols(),
+            median(&mut te),
+            median(&mut tk)
+        );
+    }
+}
