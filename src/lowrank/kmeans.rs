@@ -2,8 +2,9 @@
 //! (§5.1: "we cluster the column vectors of the pending subspace … using k-means").
 //!
 //! - Points are the columns of a #dims by #points matrix (the 2n feature columns).
-//! - Seeding: greedy k-means++ (D² sampling with 2 + ⌊ln k⌋ candidates per step, the one that
-//!   lowers the potential most is kept — scikit-learn's default).
+//! - Seeding: k-means++ with 2 + ⌊ln k⌋ D²-sampled candidates per step; the one kept is chosen
+//!   by the potential over the first 2 + ⌊ln k⌋ points only (see [`kmeanspp`]: this is not
+//!   scikit-learn's greedy rule, which sums over all points; kept for bit-identical ranks).
 //! - Lloyd iterations: the first assignment from all squared distances by GEMM
 //!   (`‖x‖² + ‖c‖² − 2 xᵀc`, clamped at 0, exact near 0); after it every assignment follows an
 //!   exact rule on exact distances (a point moves only to a centre strictly closer by the
