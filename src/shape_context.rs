@@ -161,7 +161,7 @@ impl Poly {
 /// barycentre, grouping them (distance and weight, per model) by level with each level's
 /// creation order kept — so every bin sums the same terms in the same order as a pass over
 /// the points would — and then, per level and model, a contiguous pass for the max distance
-/// and one for the histogram, binned without a division per point (see `histogram`). Points are
+/// and one for the histogram, binned without a square root or a division per point (see `histogram_sq`). Points are
 /// computed along each edge from its lower to its higher vertex index. Same numbers as the
 /// per-face form of [`source_contours`] up to rounding.
 ///
@@ -182,8 +182,8 @@ pub struct Contours {
     nseg: Vec<u32>,
     /// per level: number of crossing points
     npts: Vec<u32>,
-    /// finish scratch: per model, the points' distances to their level's barycentre and their
-    /// histogram weights, grouped by level (level j at `start[j]..start[j + 1]`), each level in
+    /// finish scratch: per model, the points' squared distances to their level's barycentre and
+    /// their histogram weights, grouped by level (level j at `start[j]..start[j + 1]`), each level in
     /// creation order
     r: [Vec<f64>; 2],
     w: [Vec<f64>; 2],
@@ -191,7 +191,8 @@ pub struct Contours {
     /// per level and model: barycentre, unit-weights flag (finish scratch)
     cen: Vec<[[f64; 3]; 2]>,
     uniform: Vec<[bool; 2]>,
-    /// the bin thresholds of one level and model in distance space (finish scratch, bins + 1)
+    /// the inner bin thresholds of one level and model in squared-distance space (finish
+    /// scratch, bins + 1)
     thr: Vec<f64>,
     /// the bins of one level's points (finish scratch)
     gbuf: Vec<u32>,
@@ -447,8 +448,8 @@ impl Contours {
             let q = fill[j];
             fill[j] += 1;
             let (c, u) = (&cen[j], uniform[j]);
-            r0[q] = dist3(pt.p[0], c[0]);
-            r1[q] = dist3(pt.p[1], c[1]);
+            r0[q] = sq_dist3(pt.p[0], c[0]);
+            r1[q] = sq_dist3(pt.p[1], c[1]);
             w0[q] = if u[0] { 0.5 * pt.cnt } else { pt.w[0] };
             w1[q] = if u[1] { 0.5 * pt.cnt } else { pt.w[1] };
         }
@@ -462,7 +463,7 @@ impl Contours {
             for (m, out, radius) in [(0usize, &mut *out_h, rh), (1, &mut *out_l, rl)] {
                 let o = &mut out[j * per..(j + 1) * per];
                 let (r, w) = (&self.r[m][lv.clone()], &self.w[m][lv.clone()]);
-                histogram(r, w, edges, &mut self.thr, &mut self.gbuf, &mut o[1..]);
+                histogram_sq(r, w, edges, &mut self.thr, &mut self.gbuf, &mut o[1..]);
                 let hs: f64 = o[1..].iter().sum();
                 if hs > 0.0 {
                     for x in o[1..].iter_mut() {
@@ -475,22 +476,25 @@ impl Contours {
     }
 }
 
-/// The histogram of one contour on one model: `h[bin(r / rmax)] += w` over its points in
-/// order, rmax = max r, with numpy's bin of x = r/rmax (or of x = r when rmax = 0), x outside
-/// [0, 1] or NaN skipped.
+/// The histogram of one contour on one model from the points' SQUARED distances to the
+/// barycentre: `h[bin(r / rmax)] += w` over its points in order, with `r = fl(√q)`,
+/// rmax = max r, numpy's bin of x = r/rmax (or of x = r when rmax = 0), x outside [0, 1] or NaN
+/// skipped — exactly the bins of the distances r, without a square root or a division per
+/// point.
 ///
-/// - `r`, `w`  the points' distances to the barycentre and their weights (same length)
+/// - `q`, `w`  the points' squared distances to the barycentre and their weights (same length)
 /// - `edges`   the bin edges ([`bin_edges`]), `thr` scratch of the same length
+/// - `gbuf`    scratch, at least `q.len()`
 /// - `h`       the bins (added to)
 ///
-/// With a finite rmax > 0 the bins are found without dividing: since x = fl(r/rmax) is
-/// monotone in r, "x ≥ e_k" is "r ≥ T_k" for the least double T_k with fl(T_k/rmax) ≥ e_k
-/// ([`bin_threshold`]), and numpy's bin (the number of inner edges ≤ x) is the k with
-/// T_k ≤ r < T_{k+1}. The guess `⌊r·(bins/rmax)⌋` is within one bin of it (as numpy's own
-/// `⌊x·bins⌋` is), and is corrected by up to two steps each way.
+/// Since `fl(√·)` is monotone, rmax = `fl(√max q)`. With a finite rmax > 0: x = fl(r/rmax) is
+/// monotone in r, so "x ≥ e_k" is "r ≥ T_k" for the least double T_k with fl(T_k/rmax) ≥ e_k
+/// ([`bin_threshold`]), which is "q ≥ Q_k" for the least double Q_k with fl(√Q_k) ≥ T_k
+/// ([`sq_threshold`]); numpy's bin (the number of inner edges ≤ x) is then the number of inner
+/// thresholds Q_k ≤ q, counted 8 points at a time (branch-free, in f64 lanes).
 #[inline(always)]
-fn histogram(
-    r: &[f64],
+fn histogram_sq(
+    q: &[f64],
     w: &[f64],
     edges: &[f64],
     thr: &mut [f64],
@@ -498,11 +502,12 @@ fn histogram(
     h: &mut [f64],
 ) {
     let bins = edges.len() - 1;
-    let w = &w[..r.len()];
+    let w = &w[..q.len()];
     let h = &mut h[..bins];
-    // max in four lanes (max is exact, so any order gives the same value)
+    // max in four lanes (max is exact, so any order gives the same value; NaN is ignored, as
+    // by a max over the square roots)
     let mut mx = [0.0f64; 4];
-    let mut ch = r.chunks_exact(4);
+    let mut ch = q.chunks_exact(4);
     for c in &mut ch {
         for k in 0..4 {
             mx[k] = mx[k].max(c[k]);
@@ -511,12 +516,13 @@ fn histogram(
     for &x in ch.remainder() {
         mx[0] = mx[0].max(x);
     }
-    let rmax = mx[0].max(mx[1]).max(mx[2].max(mx[3]));
+    let rmax = mx[0].max(mx[1]).max(mx[2].max(mx[3])).sqrt();
     let sc = bins as f64 / rmax;
     if !(rmax > 0.0 && rmax.is_finite() && sc.is_finite()) {
         // rmax = 0 (x = r), or a degenerate scale: the plain formula
         let inv = rmax > 0.0;
-        for (&r, &w) in r.iter().zip(w) {
+        for (&q, &w) in q.iter().zip(w) {
+            let r = q.sqrt();
             let x = if inv { r / rmax } else { r };
             if (0.0..=1.0).contains(&x) {
                 h[bin_in(x, edges)] += w;
@@ -524,29 +530,57 @@ fn histogram(
         }
         return;
     }
-    let thr = &mut thr[..bins + 1];
-    thr[0] = 0.0;
-    for k in 1..bins {
-        thr[k] = bin_threshold(edges[k], rmax);
+    // the inner thresholds Q_1..Q_{bins-1} in squared-distance space
+    let inner = &mut thr[..bins - 1];
+    for (k, t) in inner.iter_mut().enumerate() {
+        *t = sq_threshold(bin_threshold(edges[k + 1], rmax));
     }
-    thr[bins] = f64::INFINITY;
+    let inner = &*inner;
     // the bins first (independent per point), then the sums: the adds' addresses are then
-    // known early, and only the adds to one bin wait on each other
-    let gb = &mut gbuf[..r.len()];
-    for (g, &r) in gb.iter_mut().zip(r) {
-        // r ≤ rmax, so x ∈ [0, 1] unless r is NaN (no bin: `bins`)
-        let mut k = ((r * sc) as usize).min(bins - 1);
-        k -= (r < thr[k]) as usize;
-        k -= (r < thr[k]) as usize;
-        k += (r >= thr[k + 1]) as usize;
-        k += (r >= thr[k + 1]) as usize;
-        *g = if r.is_nan() { bins as u32 } else { k as u32 };
+    // known early, and only the adds to one bin wait on each other. q ≤ max q, so the count is
+    // at most bins − 1 (the last bin is closed); NaN has no bin (`bins`)
+    let gb = &mut gbuf[..q.len()];
+    let mut qch = q.chunks_exact(8);
+    let mut gch = gb.chunks_exact_mut(8);
+    for (qc, gc) in (&mut qch).zip(&mut gch) {
+        let x: [f64; 8] = qc.try_into().unwrap();
+        let mut cnt = [0.0f64; 8];
+        for &t in inner {
+            for k in 0..8 {
+                cnt[k] += if x[k] >= t { 1.0 } else { 0.0 };
+            }
+        }
+        for k in 0..8 {
+            gc[k] = if x[k].is_nan() {
+                bins as u32
+            } else {
+                cnt[k] as u32
+            };
+        }
+    }
+    for (g, &x) in gch.into_remainder().iter_mut().zip(qch.remainder()) {
+        let cnt = inner.iter().filter(|&&t| x >= t).count();
+        *g = if x.is_nan() { bins as u32 } else { cnt as u32 };
     }
     for (&g, &w) in gb.iter().zip(w) {
         if let Some(x) = h.get_mut(g as usize) {
             *x += w;
         }
     }
+}
+
+/// The least double `q ≥ 0` with `fl(√q) ≥ t`, for a finite `t ≥ 0` at most `fl(√f64::MAX)`:
+/// since `q ↦ fl(√q)` is monotone, `fl(√x) ≥ t ⟺ x ≥ q`.
+#[inline]
+fn sq_threshold(t: f64) -> f64 {
+    let mut q = t * t;
+    while q.sqrt() < t {
+        q = next_up(q);
+    }
+    while q > 0.0 && next_down(q).sqrt() >= t {
+        q = next_down(q);
+    }
+    q
 }
 
 /// The least double `c ≥ 0` with `fl(c / rmax) ≥ e`, for `e ∈ (0, 1]` and a finite
@@ -575,10 +609,17 @@ fn next_down(c: f64) -> f64 {
     f64::from_bits(c.to_bits() - 1)
 }
 
+/// The Euclidean distance `‖b − a‖` (the square root of [`sq_dist3`]).
 #[inline(always)]
 fn dist3(a: [f64; 3], b: [f64; 3]) -> f64 {
+    sq_dist3(a, b).sqrt()
+}
+
+/// The squared distance `(b₀−a₀)² + (b₁−a₁)² + (b₂−a₂)²`, summed in that order.
+#[inline(always)]
+fn sq_dist3(a: [f64; 3], b: [f64; 3]) -> f64 {
     let (dx, dy, dz) = (b[0] - a[0], b[1] - a[1], b[2] - a[2]);
-    (dx * dx + dy * dy + dz * dz).sqrt()
+    dx * dx + dy * dy + dz * dz
 }
 
 /// The literal per-face form of the contour kernel (the oracle's algorithm: every segment
@@ -865,8 +906,9 @@ mod tests {
         }
     }
 
-    /// The division-free binning of [`histogram`] against numpy's formula `bin_in(r / rmax)`,
-    /// on random distances and on those at and next to every bin threshold.
+    /// The root- and division-free binning of [`histogram_sq`] against numpy's formula
+    /// `bin_in(√q / rmax)`, on random squared distances and on those at and next to every
+    /// bin threshold (in squared-distance space).
     #[test]
     fn histogram_thresholds_match_division() {
         let mut seed = 0x9e3779b97f4a7c15u64;
@@ -881,37 +923,38 @@ mod tests {
             let mut thr = vec![0.0; bins + 1];
             for trial in 0..200 {
                 let scale = [1e-300, 1e-3, 0.7, 1.0, 3.0, 1e5, 1e300, 5e-320][trial % 8];
-                let mut r: Vec<f64> = (0..50).map(|_| rnd() * scale).collect();
-                let rmax = r.iter().fold(0.0f64, |a, &x| a.max(x));
-                // distances at, just below and just above every threshold
+                let mut q: Vec<f64> = (0..50).map(|_| rnd() * scale).collect();
+                let qmax = q.iter().fold(0.0f64, |a, &x| a.max(x));
+                let rmax = qmax.sqrt();
+                // squared distances at, just below and just above every threshold
                 for k in 1..bins {
-                    let t = bin_threshold(edges[k], rmax);
+                    let t = sq_threshold(bin_threshold(edges[k], rmax));
                     for x in [next_down(t), t, next_up(t)] {
-                        if (0.0..=rmax).contains(&x) {
-                            r.push(x);
+                        if (0.0..=qmax).contains(&x) {
+                            q.push(x);
                         }
                     }
                 }
-                r.push(rmax);
-                r.push(0.0);
-                r.push(f64::NAN);
-                let w: Vec<f64> = (0..r.len()).map(|i| 1.0 + i as f64).collect();
+                q.push(qmax);
+                q.push(0.0);
+                q.push(f64::NAN);
+                let w: Vec<f64> = (0..q.len()).map(|i| 1.0 + i as f64).collect();
                 let mut want = vec![0.0; bins];
-                for (&x, &wi) in r.iter().zip(&w) {
-                    let x = x / rmax;
+                for (&x, &wi) in q.iter().zip(&w) {
+                    let x = x.sqrt() / rmax;
                     if (0.0..=1.0).contains(&x) {
                         want[bin_in(x, &edges)] += wi;
                     }
                 }
                 let mut got = vec![0.0; bins];
-                histogram(&r, &w, &edges, &mut thr, &mut vec![0; r.len()], &mut got);
+                histogram_sq(&q, &w, &edges, &mut thr, &mut vec![0; q.len()], &mut got);
                 assert_eq!(got, want, "bins {bins} scale {scale}");
             }
         }
         // rmax = 0: x = r
         let edges = bin_edges(15);
         let mut h = vec![0.0; 15];
-        histogram(
+        histogram_sq(
             &[0.0, 0.0],
             &[1.0, 2.0],
             &edges,
@@ -920,6 +963,18 @@ mod tests {
             &mut h,
         );
         assert_eq!(h[0], 3.0);
+    }
+
+    /// [`sq_threshold`] is the least double whose rounded square root reaches t.
+    #[test]
+    fn sq_threshold_is_least() {
+        for t in [
+            0.0, 5e-324, 1e-310, 1e-160, 0.3, 1.0, 2.0, 7.5, 1e100, 1e154,
+        ] {
+            let q = sq_threshold(t);
+            assert!(q.sqrt() >= t, "{t}");
+            assert!(q == 0.0 || next_down(q).sqrt() < t, "{t}");
+        }
     }
 
     #[test]
