@@ -293,6 +293,13 @@ impl Cholesky {
         self.n
     }
 
+    /// The work (stored lower-trapezoid values) of the two-thread split of the solves:
+    /// `(top, group 0, group 1)`, or `None` when the solves run sequentially
+    /// ([`Cholesky::solve_in_place_with`]).
+    pub fn tree_split_work(&self) -> Option<(usize, usize, usize)> {
+        self.plan.as_ref().and_then(|p| p.split_summary())
+    }
+
     /// Number of stored values of the factor (its fill).
     pub fn factor_nnz(&self) -> usize {
         self.values.len()
@@ -361,6 +368,15 @@ impl Cholesky {
     ///
     /// Panics if `rhs.nrows() != n` (a programming error).
     pub fn solve_in_place(&self, rhs: MatMut<'_, f64>) {
+        self.solve_in_place_with(rhs, self.par)
+    }
+
+    /// [`Cholesky::solve_in_place`] with explicit parallelism: under `Par::Rayon` the row-major
+    /// kernel runs the two halves of the supernodal elimination tree on two threads when the
+    /// tree splits well (`linalg::supernodal`), with the same bits as `Par::Seq`.
+    ///
+    /// - `rhs`  #n by k, `B` on entry, `X = A⁻¹ B` on exit
+    pub fn solve_in_place_with(&self, rhs: MatMut<'_, f64>, par: Par) {
         let mut rhs = rhs;
         assert_eq!(
             rhs.nrows(),
@@ -401,7 +417,7 @@ impl Cholesky {
                     }
                 }
             }
-            super::supernodal::solve_row_major(plan, &self.values, x, w);
+            super::supernodal::solve_row_major(plan, &self.values, x, w, par);
             for c in 0..w {
                 let mut col = rhs.rb_mut().col_mut(c0 + c);
                 match &self.perm {

@@ -275,6 +275,8 @@ struct ShiftInvert<'a> {
     a: &'a SparseMatrix,
     /// Known null vectors of `M^{-1/2} L M^{-1/2}` (orthonormal columns), deflated.
     null: &'a Mat<f64>,
+    /// Parallelism of the solves (the same bits for every value).
+    par: Par,
 }
 
 impl BlockOperator for ShiftInvert<'_> {
@@ -282,10 +284,10 @@ impl BlockOperator for ShiftInvert<'_> {
         self.chol.n()
     }
     fn apply(&self, mut x: MatMut<'_, f64>) {
-        // sequential: splitting the block's 4 columns between 2 threads (2 + 2, same bits)
-        // measured slower — 3.0 → 3.9 ms per solve on dinosaur — each half streams the whole
-        // factor at half the width
-        self.chol.solve_in_place(x.rb_mut());
+        // two threads over the halves of the elimination tree (linalg::supernodal); splitting
+        // the block's 4 columns between 2 threads instead (2 + 2) measured slower — 3.0 → 3.9
+        // ms per solve on dinosaur — each half streams the whole factor at half the width
+        self.chol.solve_in_place_with(x.rb_mut(), self.par);
         self.project(x);
     }
     fn project(&self, mut x: MatMut<'_, f64>) {
@@ -482,6 +484,7 @@ impl EigenSolver {
                     chol: &chol,
                     a: &a,
                     null: &null,
+                    par: self.par,
                 };
                 let want = (k - d + o.converge_guards).min(nev);
                 let res = lanczos::largest_eigenpairs(&op, want, params, |c| {
