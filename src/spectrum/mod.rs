@@ -521,19 +521,52 @@ impl EigenSolver {
         spinner.finish_and_clear();
 
         let t2 = Instant::now();
-        let mut spec = finish(l, mass, &dinv, u, &o, self.par, &mut rep)?;
+        let (phi, lphi, values) = eigenvalues_of(l, mass, &dinv, u, self.par)?;
         rep.next_value = next_value;
-        // missed-eigenvalue check by Sylvester inertia
-        if o.inertia_check {
-            if let Some((chol, a)) = chol.as_ref() {
-                inertia_check(chol, a, sigma, &spec.values, next_value, &mut rep)?;
+        // The missed-eigenvalue check by Sylvester inertia (a sequential sparse LDLᵀ) needs
+        // only λ_k: under `Par::Rayon` it runs beside the residual and orthonormality checks.
+        let inertia = || -> Result<Inertia> {
+            match chol.as_ref() {
+                Some((chol, a)) if o.inertia_check => {
+                    inertia_check(chol, a, sigma, &values, next_value)
+                }
+                _ => Ok(Inertia::default()),
             }
-        }
+        };
+        let check = || check_pairs(mass, phi, lphi, &values, &o, self.par);
+        let (checked, inertia) = match self.par {
+            Par::Seq => (check(), inertia()),
+            Par::Rayon(_) => rayon::join(check, inertia),
+        };
+        let (mut spec, acc) = checked?;
+        let inertia = inertia?;
+        rep.max_rel_residual = acc.max_rel_residual;
+        rep.max_rel_residual_nonnull = acc.max_rel_residual_nonnull;
+        rep.orth_err = acc.orth_err;
+        rep.n_null = acc.n_null;
+        rep.inertia_count = inertia.count;
+        rep.truncation_in_cluster = inertia.truncation_in_cluster;
         rep.seconds.check = t2.elapsed().as_secs_f64();
         rep.seconds.total = t_all.elapsed().as_secs_f64();
         spec.report = rep;
         Ok(spec)
     }
+}
+
+/// The outcome of [`inertia_check`] (the fields of the same names in [`SpectrumReport`]).
+#[derive(Default)]
+struct Inertia {
+    count: Option<(usize, f64)>,
+    truncation_in_cluster: bool,
+}
+
+/// The accuracy figures of [`check_pairs`] (the fields of the same names in
+/// [`SpectrumReport`]).
+struct Accuracy {
+    max_rel_residual: f64,
+    max_rel_residual_nonnull: f64,
+    orth_err: f64,
+    n_null: usize,
 }
 
 /// No missed eigenvalue (Sylvester's law of inertia): the number of eigenvalues of `Ls` below
@@ -542,28 +575,32 @@ impl EigenSolver {
 /// a cluster straddling the truncation; a second count at `λ_k − δ` tells them apart: fewer
 /// than k there means the cluster (recorded in the report, not an error), otherwise a pair
 /// below λ_k is missing.
+///
+/// - `values`  the k eigenvalues, ascending; `next` the estimate of λ_{k+1}
+/// - returns the count (into [`SpectrumReport::inertia_count`]) and whether a cluster
+///   straddles the truncation; an error for a missed or spurious pair
 fn inertia_check(
     chol: &Cholesky,
     a: &SparseMatrix,
     sigma: f64,
     values: &[f64],
     next: Option<f64>,
-    rep: &mut SpectrumReport,
-) -> Result<()> {
+) -> Result<Inertia> {
     let k = values.len();
     let lk = values[k - 1];
     let gap = next.map_or(f64::INFINITY, |x| x - lk);
     let delta = 0.5 * gap.min(2e-4 * lk.abs());
+    let mut out = Inertia::default();
     if !(delta > 1e-9 * lk.abs()) {
-        return Ok(()); // too close to tell
+        return Ok(out); // too close to tell
     }
     let tau = lk + delta;
     let Some(count) = chol.count_negative_eigenvalues(&scaled_shifted_from(a, sigma, tau))? else {
-        return Ok(());
+        return Ok(out);
     };
-    rep.inertia_count = Some((count, tau));
+    out.count = Some((count, tau));
     if count == k {
-        return Ok(());
+        return Ok(out);
     }
     let below = if count > k {
         chol.count_negative_eigenvalues(&scaled_shifted_from(a, sigma, lk - delta))?
@@ -572,8 +609,8 @@ fn inertia_check(
     };
     match below {
         Some(c2) if count > k && c2 < k => {
-            rep.truncation_in_cluster = true;
-            Ok(())
+            out.truncation_in_cluster = true;
+            Ok(out)
         }
         _ => Err(Error::numerical(format!(
             "spectrum: {count} eigenvalues lie below {tau:.6e} but {k} were found (a missed or \
@@ -645,17 +682,18 @@ fn scaled_shifted_from(a: &SparseMatrix, sigma: f64, tau: f64) -> SparseMatrix {
     s
 }
 
-/// From orthonormal eigenvectors `u` of `M^{-1/2} L M^{-1/2}` (ascending) to the checked,
-/// sign-fixed, M-orthonormal spectrum; fills the accuracy fields of `rep`.
-fn finish(
+/// From orthonormal eigenvectors `u` of `M^{-1/2} L M^{-1/2}` (ascending) to M-orthonormal
+/// eigenvectors and their Rayleigh quotients, sorted ascending.
+///
+/// - `l` #n by #n, `mass` and `dinv` (= `mass^{-1/2}`) #n, `u` #n by k
+/// - returns `(Φ, L Φ, λ)`: #n by k, #n by k, k
+fn eigenvalues_of(
     l: &SparseMatrix,
     mass: &[f64],
     dinv: &[f64],
     u: Mat<f64>,
-    o: &EigsOptions,
     par: Par,
-    rep: &mut SpectrumReport,
-) -> Result<Spectrum> {
+) -> Result<(Mat<f64>, Mat<f64>, Vec<f64>)> {
     let n = l.nrows();
     let k = u.ncols();
     // φ = M^{-1/2} u, normalised so that φᵀMφ = 1
@@ -695,6 +733,23 @@ fn finish(
         values = order.iter().map(|&j| values[j]).collect();
         (p2, l2)
     };
+    Ok((phi, lphi, values))
+}
+
+/// The checks of every pair (module docs: relative residual, M-orthonormality) and the sign
+/// convention; an error when a check fails.
+///
+/// - `mass` #n, `phi` and `lphi` (= L Φ) #n by k, `values` the k Rayleigh quotients
+/// - returns the sign-fixed spectrum (its report left default) and the accuracy figures
+fn check_pairs(
+    mass: &[f64],
+    phi: Mat<f64>,
+    lphi: Mat<f64>,
+    values: &[f64],
+    o: &EigsOptions,
+    par: Par,
+) -> Result<(Spectrum, Accuracy)> {
+    let (n, k) = (phi.nrows(), phi.ncols());
     let mut phi = phi;
     let lk = values[k - 1].abs();
     let null_tol = 1e-10 * lk;
@@ -753,10 +808,6 @@ fn finish(
             orth = orth.max((g[(i, j)] - want).abs());
         }
     }
-    rep.max_rel_residual = max_rel;
-    rep.max_rel_residual_nonnull = max_nonnull;
-    rep.orth_err = orth;
-    rep.n_null = n_null;
     if max_rel > o.residual_tol {
         return Err(Error::numerical(format!(
             "spectrum: eigenpair check failed: relative residual {max_rel:.2e} > {:.0e}",
@@ -770,11 +821,19 @@ fn finish(
         )));
     }
     fix_signs(&mut phi);
-    Ok(Spectrum {
-        values,
-        vectors: phi,
-        report: SpectrumReport::default(),
-    })
+    Ok((
+        Spectrum {
+            values: values.to_vec(),
+            vectors: phi,
+            report: SpectrumReport::default(),
+        },
+        Accuracy {
+            max_rel_residual: max_rel,
+            max_rel_residual_nonnull: max_nonnull,
+            orth_err: orth,
+            n_null,
+        },
+    ))
 }
 
 /// `L Φ` by column chunks fixed by the shape, each sequential: identical for every `par`.
