@@ -454,6 +454,10 @@ fn kmeanspp(p: &Points<'_>, xn: &[f64], k: usize, rng: &mut impl Rng) -> Mat<f64
     let mut need: Vec<usize> = Vec::with_capacity(n);
     let mut scratch = DistScratch::new(d, trials, n);
     let firsts: Vec<usize> = (0..trials.min(n)).collect();
+    // The kept candidate's distances (to the points `need`), one chain per point where that
+    // gives the GEMM's bits.
+    let chain = chain_is_exact(trials, n, d);
+    let mut row: Vec<f64> = Vec::with_capacity(n);
     while used < k {
         let total: f64 = dist.iter().sum();
         if total <= 0.0 {
@@ -510,9 +514,14 @@ fn kmeanspp(p: &Points<'_>, xn: &[f64], k: usize, rng: &mut impl Rng) -> Mat<f64
                 need.push(q);
             }
         }
-        let dn = candidate_distances(p, xn, cand.as_ref(), &cn, &need, &mut scratch);
-        for (i, &q) in need.iter().enumerate() {
-            let v = dn[(best, i)];
+        if chain {
+            chain_distances(p, xn, cand.as_ref(), &cn, best, &need, &mut row);
+        } else {
+            let dn = candidate_distances(p, xn, cand.as_ref(), &cn, &need, &mut scratch);
+            row.clear();
+            row.extend(dn.row(best).iter());
+        }
+        for (&q, &v) in need.iter().zip(&row) {
             if v < dist[q] {
                 dist[q] = v;
                 owner[q] = used as u32;
@@ -543,6 +552,85 @@ impl DistScratch {
             block: Vec::with_capacity(KBLOCK),
         }
     }
+}
+
+/// Whether every entry that [`distances`] computes for t centres, #points `n` and #dims `d` is
+/// `−2 · (a sequential fused multiply-add chain over the d coordinates, from 0)` plus the norms:
+/// faer's blocked kernel (every block of `distances` in its shape-independent regime, t ≥ 2)
+/// at a depth of one k-block (d ≤ 256). Checked bit for bit by
+/// `tests::chain_distances_are_the_entries_of_distances`.
+fn chain_is_exact(t: usize, n: usize, d: usize) -> bool {
+    let tail = n % KBLOCK;
+    t >= 2
+        && (2..=256).contains(&d)
+        && crate::linalg::matmul_entries_shape_independent(t, n.min(KBLOCK), d)
+        && (tail == 0 || crate::linalg::matmul_entries_shape_independent(t, tail, d))
+}
+
+/// The squared distances from column `c` of `cs` (#dims by t, norms² `cn`) to the points `sel`
+/// into `out` (#sel values), bit for bit the entries of [`distances`] where [`chain_is_exact`]
+/// holds: `(−2 · chain + ‖x‖²) + ‖c‖²`, exact when at the rounding level, clamped at 0, with the
+/// chains of eight points interleaved.
+fn chain_distances(
+    p: &Points<'_>,
+    xn: &[f64],
+    cs: MatRef<'_, f64>,
+    cn: &[f64],
+    c: usize,
+    sel: &[usize],
+    out: &mut Vec<f64>,
+) {
+    let d = p.dim();
+    let cc = cs
+        .col(c)
+        .try_as_col_major()
+        .expect("contiguous centres")
+        .as_slice();
+    out.clear();
+    for group in sel.chunks(8) {
+        let mut xs: [&[f64]; 8] = [&cc[..d]; 8];
+        for (x, &q) in xs.iter_mut().zip(group) {
+            *x = &p.col(q)[..d];
+        }
+        #[cfg(target_arch = "x86_64")]
+        let dots = if crate::linalg::has_avx2_fma() {
+            // SAFETY: the CPU supports FMA (checked just above).
+            unsafe { dots_fma(&cc[..d], &xs) }
+        } else {
+            dots_chain(&cc[..d], &xs)
+        };
+        #[cfg(not(target_arch = "x86_64"))]
+        let dots = dots_chain(&cc[..d], &xs);
+        for (&q, &dot) in group.iter().zip(&dots) {
+            let v = -2.0 * dot + xn[q] + cn[c];
+            out.push(fix_dist(v, xn[q], cn[c], || sqdist(p.col(q), cc)).max(0.0));
+        }
+    }
+}
+
+/// `Σ_i c[i]·x_l[i]` for the eight vectors `xs` (each #c long), each as a chain of fused
+/// multiply-adds over i in order from 0 (`f64::mul_add`: correctly rounded everywhere).
+#[inline(always)]
+fn dots_chain(c: &[f64], xs: &[&[f64]; 8]) -> [f64; 8] {
+    let d = c.len();
+    let xs: [&[f64]; 8] = std::array::from_fn(|l| &xs[l][..d]);
+    let mut acc = [0.0f64; 8];
+    for (i, &ci) in c.iter().enumerate() {
+        for l in 0..8 {
+            acc[l] = ci.mul_add(xs[l][i], acc[l]);
+        }
+    }
+    acc
+}
+
+/// [`dots_chain`] compiled with hardware FMA (the same bits).
+///
+/// # Safety
+/// The CPU must support FMA.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn dots_fma(c: &[f64], xs: &[&[f64]; 8]) -> [f64; 8] {
+    dots_chain(c, xs)
 }
 
 /// The squared distances from the columns of `cs` (#dims by t, norms² `cn`) to the points
@@ -1263,6 +1351,44 @@ mod tests {
             s ^= s << 17;
             ((s >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * (1.0 + (i % 5) as f64)
         })
+    }
+
+    /// `chain_distances` gives the bits of `distances` wherever `chain_is_exact` holds (which
+    /// the real shapes, t = 2 + ⌊ln 50⌋ = 5 and 80 or 81 dims, are in).
+    #[test]
+    fn chain_distances_are_the_entries_of_distances() {
+        assert!(chain_is_exact(5, 4096, 81) && chain_is_exact(5, 4096, 80));
+        let mut checked = 0;
+        for &d in &[2usize, 3, 7, 13, 31, 64, 80, 81, 100, 161, 256] {
+            for &t in &[2usize, 3, 4, 5, 6, 7] {
+                for &n in &[40usize, 256, 300, 523] {
+                    if !chain_is_exact(t, n, d) {
+                        continue;
+                    }
+                    let x = points(d, n, (d * 31 + n) as u64);
+                    let cs = points(d, t, (t * 17 + d) as u64);
+                    let p = Points {
+                        x: x.as_ref(),
+                        order: None,
+                    };
+                    let xn = point_norms(&p);
+                    let cn: Vec<f64> = (0..t)
+                        .map(|c| cs.col(c).iter().map(|v| v * v).sum())
+                        .collect();
+                    let all = distances(&p, &xn, cs.as_ref());
+                    let sel: Vec<usize> = (0..n).filter(|q| q % 3 != 1).collect();
+                    let mut out = Vec::new();
+                    for c in 0..t {
+                        chain_distances(&p, &xn, cs.as_ref(), &cn, c, &sel, &mut out);
+                        for (&q, v) in sel.iter().zip(&out) {
+                            assert_eq!(v.to_bits(), all[(c, q)].to_bits(), "d {d} t {t} n {n}");
+                        }
+                    }
+                    checked += 1;
+                }
+            }
+        }
+        assert!(checked > 150, "{checked}");
     }
 
     /// `candidate_distances` of any increasing selection gives the bits of the same entries of
