@@ -41,7 +41,7 @@ use crate::biharmonic::{
 use crate::linalg::{Mat, MatMut, MatRef, Par};
 use crate::mesh::TriMesh;
 use crate::progress::Progress;
-use crate::shape_context::{Contours, ShapeContextParams, edge_ids, level_index};
+use crate::shape_context::{Contours, ShapeContextParams, count_reached8, edge_ids, level_index};
 use crate::{Error, Result};
 use std::ops::Range;
 use std::str::FromStr;
@@ -955,12 +955,7 @@ fn epilogue(
     let mut lch = lrow.chunks_exact_mut(8);
     for (dc, lc) in (&mut dch).zip(&mut lch) {
         let x: [f64; 8] = dc.try_into().unwrap();
-        let mut cnt = [0.0f64; 8];
-        for &t in levels {
-            for k in 0..8 {
-                cnt[k] += if x[k] >= t { 1.0 } else { 0.0 };
-            }
-        }
+        let cnt = count_reached8(&x, levels);
         for k in 0..8 {
             lc[k] = cnt[k] as u8;
         }

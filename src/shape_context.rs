@@ -94,6 +94,19 @@ pub fn level_index(d: f64, levels: &[f64]) -> u8 {
     l
 }
 
+/// For eight values x, the number of thresholds `t` with `x ≥ t` each (as f64 lanes, so the
+/// loop vectorizes; NaN reaches none): [`level_index`] eight at a time when `t` are the levels.
+#[inline(always)]
+pub(crate) fn count_reached8(x: &[f64; 8], t: &[f64]) -> [f64; 8] {
+    let mut cnt = [0.0f64; 8];
+    for &t in t {
+        for k in 0..8 {
+            cnt[k] += if x[k] >= t { 1.0 } else { 0.0 };
+        }
+    }
+    cnt
+}
+
 /// The histogram bin of x ∈ [0,1] among `bins` equal bins, exactly as `numpy.histogram`
 /// (range (0,1)): last bin closed, edge corrections; `None` outside [0,1] or NaN.
 #[inline]
@@ -161,9 +174,9 @@ impl Poly {
 /// barycentre, grouping them (distance and weight, per model) by level with each level's
 /// creation order kept — so every bin sums the same terms in the same order as a pass over
 /// the points would — and then, per level and model, a contiguous pass for the max distance
-/// and one for the histogram, binned without a square root or a division per point (see `histogram_sq`). Points are
-/// computed along each edge from its lower to its higher vertex index. Same numbers as the
-/// per-face form of [`source_contours`] up to rounding.
+/// and one for the histogram, binned without a square root or a division per point (see
+/// `histogram_sq`). Points are computed along each edge from its lower to its higher vertex
+/// index. Same numbers as the per-face form of [`source_contours`] up to rounding.
 ///
 /// Use: [`Contours::begin`] per source, [`Contours::add_face`] per face,
 /// [`Contours::finish`].
@@ -544,12 +557,7 @@ fn histogram_sq(
     let mut gch = gb.chunks_exact_mut(8);
     for (qc, gc) in (&mut qch).zip(&mut gch) {
         let x: [f64; 8] = qc.try_into().unwrap();
-        let mut cnt = [0.0f64; 8];
-        for &t in inner {
-            for k in 0..8 {
-                cnt[k] += if x[k] >= t { 1.0 } else { 0.0 };
-            }
-        }
+        let cnt = count_reached8(&x, inner);
         for k in 0..8 {
             gc[k] = if x[k].is_nan() {
                 bins as u32

@@ -57,17 +57,48 @@ pub fn matmul_entries_shape_independent(m: usize, n: usize, k: usize) -> bool {
     m == 1 || (n >= 2 && k >= 2 && m.saturating_mul(n).saturating_mul(k) > 16 * 16 * 16)
 }
 
+/// Whether the CPU has AVX2: the requirement of our kernels compiled for AVX2 without fused
+/// multiply-adds (same results as the baseline build), checked at run time before each
+/// dispatch (false off x86_64).
+#[inline]
+pub fn has_avx2() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::arch::is_x86_feature_detected!("avx2")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
 /// Whether the CPU has AVX2 and FMA: the requirement of our hand-vectorized kernels, checked
 /// at run time before each dispatch (false off x86_64).
 #[inline]
 pub fn has_avx2_fma() -> bool {
     #[cfg(target_arch = "x86_64")]
     {
-        std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+        has_avx2() && std::arch::is_x86_feature_detected!("fma")
     }
     #[cfg(not(target_arch = "x86_64"))]
     {
         false
+    }
+}
+
+/// `(a(), b())`: side by side on two threads under `Par::Rayon`, one after the other (`a`
+/// first) under `Par::Seq`. For independent tasks, so the results do not depend on `par`.
+pub fn join<A: Send, B: Send>(
+    par: Par,
+    a: impl FnOnce() -> A + Send,
+    b: impl FnOnce() -> B + Send,
+) -> (A, B) {
+    match par {
+        Par::Seq => {
+            let ra = a();
+            (ra, b())
+        }
+        Par::Rayon(_) => rayon::join(a, b),
     }
 }
 

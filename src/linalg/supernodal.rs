@@ -116,9 +116,8 @@ impl SupernodePlan {
         let mut parent = vec![usize::MAX; ns];
         let mut work = vec![0usize; ns];
         for s in 0..ns {
-            let nc = self.begin[s + 1] - self.begin[s];
             let np = self.row_ptr[s + 1] - self.row_ptr[s];
-            work[s] = nc * (nc + 1) / 2 + nc * np;
+            work[s] = self.work(s);
             if np > 0 {
                 let p = sn_of[self.rows[self.row_ptr[s]]];
                 // the sweeps' ordering argument needs parents after children
@@ -257,11 +256,8 @@ unsafe fn forward_generic<const B: usize>(
     // SAFETY: the caller's contract; `ls` slices are bounds-checked.
     unsafe {
         for &s in list {
-            let c0 = plan.begin[s];
-            let nc = plan.begin[s + 1] - c0;
-            let pat = &plan.rows[plan.row_ptr[s]..plan.row_ptr[s + 1]];
+            let (c0, nc, pat, ls) = plan.block(l, s);
             let nr = nc + pat.len();
-            let ls = &l[plan.val_ptr[s]..plan.val_ptr[s] + nr * nc];
             let k = scatter.map_or(pat.len(), |sc| sc.inner[s]);
             for j in 0..nc {
                 let col = &ls[j * nr..(j + 1) * nr];
@@ -315,11 +311,8 @@ unsafe fn backward_generic<const B: usize>(
     // SAFETY: the caller's contract; `ls` slices are bounds-checked.
     unsafe {
         for &s in list.iter().rev() {
-            let c0 = plan.begin[s];
-            let nc = plan.begin[s + 1] - c0;
-            let pat = &plan.rows[plan.row_ptr[s]..plan.row_ptr[s + 1]];
+            let (c0, nc, pat, ls) = plan.block(l, s);
             let nr = nc + pat.len();
-            let ls = &l[plan.val_ptr[s]..plan.val_ptr[s] + nr * nc];
             for j in (0..nc).rev() {
                 let col = &ls[j * nr..(j + 1) * nr];
                 let mut acc = [0.0; B];
@@ -373,17 +366,6 @@ unsafe fn backward_avx2<const B: usize>(
     unsafe { backward_generic::<B>(plan, l, xp, list) }
 }
 
-fn has_avx2() -> bool {
-    #[cfg(target_arch = "x86_64")]
-    {
-        std::arch::is_x86_feature_detected!("avx2")
-    }
-    #[cfg(not(target_arch = "x86_64"))]
-    {
-        false
-    }
-}
-
 /// [`forward_generic`], AVX2-compiled when the CPU has it (same results: no FMA).
 ///
 /// # Safety
@@ -397,7 +379,7 @@ unsafe fn forward<const B: usize>(
 ) {
     #[cfg(target_arch = "x86_64")]
     {
-        if has_avx2() {
+        if super::has_avx2() {
             // SAFETY: the CPU supports AVX2; forwarded contract.
             unsafe { forward_avx2::<B>(plan, l, xp, list, scatter) };
             return;
@@ -414,7 +396,7 @@ unsafe fn forward<const B: usize>(
 unsafe fn backward<const B: usize>(plan: &SupernodePlan, l: &[f64], xp: *mut f64, list: &[usize]) {
     #[cfg(target_arch = "x86_64")]
     {
-        if has_avx2() {
+        if super::has_avx2() {
             // SAFETY: the CPU supports AVX2; forwarded contract.
             unsafe { backward_avx2::<B>(plan, l, xp, list) };
             return;
@@ -422,20 +404,6 @@ unsafe fn backward<const B: usize>(plan: &SupernodePlan, l: &[f64], xp: *mut f64
     }
     // SAFETY: forwarded contract.
     unsafe { backward_generic::<B>(plan, l, xp, list) }
-}
-
-/// `a()` and `b()`, side by side under `Par::Rayon`, one after the other (a first) under
-/// `Par::Seq`.
-fn both(par: Par, a: impl FnOnce() + Send, b: impl FnOnce() + Send) {
-    match par {
-        Par::Seq => {
-            a();
-            b();
-        }
-        Par::Rayon(_) => {
-            rayon::join(a, b);
-        }
-    }
 }
 
 fn solve_width<const B: usize>(plan: &SupernodePlan, l: &[f64], x: &mut [f64], par: Par) {
@@ -469,7 +437,7 @@ fn solve_width<const B: usize>(plan: &SupernodePlan, l: &[f64], x: &mut [f64], p
                 };
                 forward::<B>(plan, l, xp.get(), &sp.groups[g], Some(&sc));
             };
-            both(par, || group(0, p0), || group(1, p1));
+            super::join(par, || group(0, p0), || group(1, p1));
             for (t, &c) in sp.top_cols.iter().enumerate() {
                 for k in 0..B {
                     let v = &mut x[c * B + k];
@@ -481,7 +449,7 @@ fn solve_width<const B: usize>(plan: &SupernodePlan, l: &[f64], x: &mut [f64], p
         forward::<B>(plan, l, xp.get(), &plan.top, None);
         backward::<B>(plan, l, xp.get(), &plan.top);
         if let Some(sp) = &plan.split {
-            both(
+            super::join(
                 par,
                 || backward::<B>(plan, l, xp.get(), &sp.groups[0]),
                 || backward::<B>(plan, l, xp.get(), &sp.groups[1]),
@@ -505,18 +473,30 @@ pub(crate) fn solve_row_major(plan: &SupernodePlan, l: &[f64], x: &mut [f64], b:
 }
 
 impl SupernodePlan {
+    /// The work of supernode `s`: its stored lower-trapezoid values (#columns·(#columns+1)/2
+    /// plus #columns·#pattern rows), what one sweep reads of it.
+    fn work(&self, s: usize) -> usize {
+        let nc = self.begin[s + 1] - self.begin[s];
+        nc * (nc + 1) / 2 + nc * (self.row_ptr[s + 1] - self.row_ptr[s])
+    }
+
+    /// The supernode `s` of the factor values `l`: its first column, #columns, row pattern
+    /// (below its diagonal block) and column-major value block (#columns + #pattern rows by
+    /// #columns).
+    #[inline(always)]
+    fn block<'a>(&'a self, l: &'a [f64], s: usize) -> (usize, usize, &'a [usize], &'a [f64]) {
+        let c0 = self.begin[s];
+        let nc = self.begin[s + 1] - c0;
+        let pat = &self.rows[self.row_ptr[s]..self.row_ptr[s + 1]];
+        let nr = nc + pat.len();
+        (c0, nc, pat, &l[self.val_ptr[s]..self.val_ptr[s] + nr * nc])
+    }
+
     /// The work of the top and of the two groups when the solves split the elimination tree
     /// (`None`: sequential).
     pub(crate) fn split_summary(&self) -> Option<(usize, usize, usize)> {
         let sp = self.split.as_ref()?;
-        let w = |list: &[usize]| -> usize {
-            list.iter()
-                .map(|&s| {
-                    let nc = self.begin[s + 1] - self.begin[s];
-                    nc * (nc + 1) / 2 + nc * (self.row_ptr[s + 1] - self.row_ptr[s])
-                })
-                .sum()
-        };
+        let w = |list: &[usize]| -> usize { list.iter().map(|&s| self.work(s)).sum() };
         Some((w(&self.top), w(&sp.groups[0]), w(&sp.groups[1])))
     }
 }

@@ -552,19 +552,11 @@ fn run(prob: &Problem<'_>, params: &GodecParams, par: Par) -> Result<RunOut> {
             }
         }
         // S Sᵀ and the correction of C are independent: side by side on two threads.
-        let ss = match par {
-            Par::Seq => {
-                correct_rejected(prob, &sel.rejected, &mut c);
-                sparse_gram(&s, dc)
-            }
-            Par::Rayon(_) => {
-                rayon::join(
-                    || sparse_gram(&s, dc),
-                    || correct_rejected(prob, &sel.rejected, &mut c),
-                )
-                .0
-            }
-        };
+        let ((), ss) = crate::linalg::join(
+            par,
+            || correct_rejected(prob, &sel.rejected, &mut c),
+            || sparse_gram(&s, dc),
+        );
         g = next_gram(&g0, &c, dcp, &ss, dc);
         prev_key = sel.threshold;
         it += 1;

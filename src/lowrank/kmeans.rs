@@ -392,13 +392,19 @@ impl Sel<'_> {
     }
 }
 
+/// The squared norms of the columns of `cs` (#dims by t), t values, as [`distances`] and
+/// [`candidate_distances`] take them.
+fn centre_norms(cs: MatRef<'_, f64>) -> Vec<f64> {
+    (0..cs.ncols())
+        .map(|c| cs.col(c).iter().map(|v| v * v).sum())
+        .collect()
+}
+
 /// Squared distances (t by #points) from the columns of `cs` (#dims by t) to every point.
 fn distances(p: &Points<'_>, xn: &[f64], cs: MatRef<'_, f64>) -> Mat<f64> {
     let (d, n) = (p.dim(), p.len());
     let t = cs.ncols();
-    let cn: Vec<f64> = (0..t)
-        .map(|c| cs.col(c).iter().map(|v| v * v).sum())
-        .collect();
+    let cn = centre_norms(cs);
     let mut out = Mat::<f64>::zeros(t, n);
     let mut g = Mat::<f64>::zeros(t, KBLOCK);
     let mut buf = Mat::<f64>::zeros(d, KBLOCK);
@@ -482,10 +488,7 @@ fn kmeanspp(p: &Points<'_>, xn: &[f64], k: usize, rng: &mut impl Rng) -> Mat<f64
                 .expect("owned Mat is column-major");
             p.get(pick, col.as_slice_mut());
         }
-        // As `distances` computes them.
-        let cn: Vec<f64> = (0..trials)
-            .map(|c| cand.col(c).iter().map(|v| v * v).sum())
-            .collect();
+        let cn = centre_norms(cand.as_ref());
         cmax = cn.iter().cloned().fold(cmax, f64::max);
         // The potentials (see above): distances to the first `trials` points.
         let dfirst = candidate_distances(p, xn, cand.as_ref(), &cn, &firsts, &mut scratch);
@@ -1372,9 +1375,7 @@ mod tests {
                         order: None,
                     };
                     let xn = point_norms(&p);
-                    let cn: Vec<f64> = (0..t)
-                        .map(|c| cs.col(c).iter().map(|v| v * v).sum())
-                        .collect();
+                    let cn = centre_norms(cs.as_ref());
                     let all = distances(&p, &xn, cs.as_ref());
                     let sel: Vec<usize> = (0..n).filter(|q| q % 3 != 1).collect();
                     let mut out = Vec::new();
@@ -1411,9 +1412,7 @@ mod tests {
                     order: ord,
                 };
                 let xn = point_norms(&p);
-                let cn: Vec<f64> = (0..t)
-                    .map(|c| cs.col(c).iter().map(|v| v * v).sum())
-                    .collect();
+                let cn = centre_norms(cs.as_ref());
                 let all = distances(&p, &xn, cs.as_ref());
                 let mut scratch = DistScratch::new(d, t, n);
                 let sels: Vec<Vec<usize>> = vec![

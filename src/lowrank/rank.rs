@@ -112,16 +112,11 @@ pub fn estimate_rank(x: MatRef<'_, f64>, params: &RankParams, par: Par) -> Resul
         sample: params.kmeans_sample,
         exhaustive: false,
     };
-    let (km, nr) = match par {
-        Par::Seq => (
-            kmeans(x, &km_params, par),
-            numerical_rank(x, params.rank_rtol, par),
-        ),
-        Par::Rayon(_) => rayon::join(
-            || kmeans(x, &km_params, par),
-            || numerical_rank(x, params.rank_rtol, par),
-        ),
-    };
+    let (km, nr) = crate::linalg::join(
+        par,
+        || kmeans(x, &km_params, par),
+        || numerical_rank(x, params.rank_rtol, par),
+    );
     let km = km?;
     let (numerical_rank, singular_values) = nr?;
     let total = x.ncols() as f64;

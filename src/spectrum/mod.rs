@@ -534,10 +534,7 @@ impl EigenSolver {
             }
         };
         let check = || check_pairs(mass, phi, lphi, &values, &o, self.par);
-        let (checked, inertia) = match self.par {
-            Par::Seq => (check(), inertia()),
-            Par::Rayon(_) => rayon::join(check, inertia),
-        };
+        let (checked, inertia) = crate::linalg::join(self.par, check, inertia);
         let (mut spec, acc) = checked?;
         let inertia = inertia?;
         rep.max_rel_residual = acc.max_rel_residual;
