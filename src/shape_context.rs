@@ -325,16 +325,82 @@ impl Contours {
         first.wrapping_sub(lo as usize + 1)
     }
 
+    /// The crossing point on level j of an edge `e` = (a, b) that crosses only that level
+    /// (|ℓ(a) − ℓ(b)| = 1), on both models, and its index in `pts`, without a branch: the
+    /// point is computed (the same bits as by [`Contours::edge_offset`]) and written past the
+    /// end of `pts`, which grows by it only on the edge's first visit for the current source.
+    /// `pts` must have room for one more point.
+    #[inline(always)]
+    fn edge_point1(
+        &mut self,
+        e: u32,
+        (a, b): (usize, usize),
+        j: u8,
+        dist: &impl Fn(usize) -> f64,
+        (xh, xl): (&[[f64; 3]], &[[f64; 3]]),
+    ) -> ([[f64; 3]; 2], usize) {
+        let slot = self.slots[e as usize];
+        let new = slot[0] != self.cur;
+        let first = self.pts.len();
+        let (p, q) = (a.min(b), a.max(b));
+        let (dp, dq) = (dist(p), dist(q));
+        let t = self.levels[j as usize - 1];
+        let s = (t - dp) / (dq - dp);
+        let pp = [lerp(xh[p], xh[q], s), lerp(xl[p], xl[q], s)];
+        self.pts.spare_capacity_mut()[0].write(Point {
+            p: pp,
+            w: [0.0; 2],
+            cnt: 0.0,
+            lvl: j,
+        });
+        // SAFETY: the slot past the end was just initialised
+        unsafe { self.pts.set_len(first + new as usize) };
+        self.slots[e as usize] = if new { [self.cur, first as u32] } else { slot };
+        self.npts[j as usize - 1] += new as u32;
+        (pp, if new { first } else { slot[1] as usize })
+    }
+
+    /// Adds the segment (a, b) of level j: its lengths on both models to the level's sums,
+    /// half of them to the weights of its endpoints `pts[ia]`, `pts[ib]`.
+    #[inline(always)]
+    fn add_segment(
+        &mut self,
+        j: u8,
+        (a, b): ([[f64; 3]; 2], [[f64; 3]; 2]),
+        (ia, ib): (usize, usize),
+    ) {
+        let acc = &mut self.acc[j as usize - 1];
+        let mut l = [0.0; 2];
+        for m in 0..2 {
+            l[m] = dist3(a[m], b[m]);
+            let s = &mut acc[m];
+            s.tot += l[m];
+            for k in 0..3 {
+                s.num[k] += l[m] * (a[m][k] + b[m][k]);
+            }
+        }
+        self.nseg[j as usize - 1] += 1;
+        for q in [ia, ib] {
+            let pt = &mut self.pts[q];
+            pt.w[0] += 0.5 * l[0];
+            pt.w[1] += 0.5 * l[1];
+            pt.cnt += 1.0;
+        }
+    }
+
     /// Adds the segments of one face for every level it crosses.
     ///
     /// - `v`     the face's vertex indices (corner order as stored)
     /// - `e`     the ids of its edges (v0,v1), (v1,v2), (v2,v0)
     /// - `lv`    the level indices ℓ of its vertices
-    /// - `dist`  the distance D(source, v) of a vertex (called only for new crossing edges)
+    /// - `dist`  the distance D(source, v) of a vertex
     /// - `xh`, `xl`  #V by 3 positions of the two models (V and V^m)
     ///
     /// The points of the face's crossing edges are looked up (or made) once per face, the
-    /// two mixed edges of level min ℓ + 1 first (in edge order), then the third one.
+    /// two mixed edges of level min ℓ + 1 first (in edge order), then the third one. A face
+    /// that crosses one level only (nearly all of them) takes a branch-free path
+    /// ([`Contours::edge_point1`]): whether an edge is new to the source is as good as random,
+    /// too costly a branch to mispredict.
     #[inline(always)]
     pub fn add_face(
         &mut self,
@@ -353,13 +419,24 @@ impl Contours {
         let mixed = |j: u8| {
             MIXED[(lv[0] < j) as usize | ((lv[1] < j) as usize) << 1 | ((lv[2] < j) as usize) << 2]
         };
+        const NEXT: [usize; 3] = [1, 2, 0];
+        if hi - lo == 1 {
+            // two mixed edges, one point each
+            let (k0, k1) = mixed(hi);
+            let (k0, k1) = (k0 as usize, k1 as usize);
+            self.pts.reserve(2);
+            let (a, ia) = self.edge_point1(e[k0], (v[k0], v[NEXT[k0]]), hi, dist, (xh, xl));
+            let (b, ib) = self.edge_point1(e[k1], (v[k1], v[NEXT[k1]]), hi, dist, (xh, xl));
+            self.add_segment(hi, (a, b), (ia, ib));
+            return;
+        }
         // offsets of the crossing edges' points, made in the order of their first use
         let mut off = [0usize; 3];
         let (k0, k1) = mixed(lo + 1);
         let k2 = 3 - k0 - k1;
         for k in [k0, k1, k2] {
             let k = k as usize;
-            let kn = if k == 2 { 0 } else { k + 1 };
+            let kn = NEXT[k];
             if lv[k] != lv[kn] {
                 off[k] = self.edge_offset(e[k], (v[k], v[kn]), (lv[k], lv[kn]), dist, (xh, xl));
             }
@@ -369,23 +446,7 @@ impl Contours {
             let p0 = off[k0 as usize].wrapping_add(j as usize);
             let p1 = off[k1 as usize].wrapping_add(j as usize);
             let (a, b) = (self.pts[p0].p, self.pts[p1].p);
-            let acc = &mut self.acc[j as usize - 1];
-            let mut l = [0.0; 2];
-            for m in 0..2 {
-                l[m] = dist3(a[m], b[m]);
-                let s = &mut acc[m];
-                s.tot += l[m];
-                for k in 0..3 {
-                    s.num[k] += l[m] * (a[m][k] + b[m][k]);
-                }
-            }
-            self.nseg[j as usize - 1] += 1;
-            for q in [p0, p1] {
-                let pt = &mut self.pts[q];
-                pt.w[0] += 0.5 * l[0];
-                pt.w[1] += 0.5 * l[1];
-                pt.cnt += 1.0;
-            }
+            self.add_segment(j, (a, b), (p0, p1));
         }
     }
 
