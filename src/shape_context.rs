@@ -164,8 +164,9 @@ impl Poly {
 }
 
 /// The contour kernel of the stream: per-source accumulator of the iso-contours of all levels
-/// on both models, visiting each face once for all its levels and computing each crossing
-/// point once per (edge, level).
+/// on both models, visiting each face once for all its levels and storing each crossing
+/// point once per (edge, level) (a face that crosses one level recomputes, to the same bits,
+/// the points its edges already have rather than branch on it: [`Contours::add_face`]).
 ///
 /// A crossing point lies on an edge; it is the endpoint of the segments of the (one or two)
 /// faces that share the edge, so its histogram weight is the sum of their half lengths. The
