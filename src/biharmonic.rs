@@ -377,12 +377,27 @@ impl Tiling {
     /// Tiles of `tile` vertices (≥ 1) from splits on the first `split_coords` coordinates.
     /// Deterministic (ties broken by vertex index).
     pub fn new(emb: &Embedding, tile: usize, split_coords: usize) -> Tiling {
+        Self::nested(emb, tile, tile, split_coords)
+    }
+
+    /// [`Tiling::new`] with the vertices inside every tile ordered by the same splits down to
+    /// runs of `group` vertices (≥ 1; a power of two dividing `tile` for aligned groups), so
+    /// the groups of [`Tiling::regrouped`]`(group)` are compact in the embedding too. The
+    /// tiles hold the same vertices as with [`Tiling::new`]; only the order inside them
+    /// differs.
+    pub fn nested(emb: &Embedding, tile: usize, group: usize, split_coords: usize) -> Tiling {
         let tile = tile.max(1);
+        let group = group.clamp(1, tile);
         let n = emb.n();
         let kmax = split_coords.clamp(1, emb.dim().max(1)).min(emb.dim());
         let mut idx: Vec<usize> = (0..n).collect();
         if kmax > 0 {
             split(emb, &mut idx, tile, kmax);
+            if group < tile {
+                for t in idx.chunks_mut(tile) {
+                    split(emb, t, group, kmax);
+                }
+            }
         }
         let mut inv = vec![0; n];
         for (new, &old) in idx.iter().enumerate() {

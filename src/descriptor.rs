@@ -9,7 +9,9 @@
 //! # The stream (DESIGN.md §3)
 //!
 //! [`features`] never holds an n×n matrix. The vertices are reordered into tiles of ~256 that
-//! are compact in the embedding ([`Tiling`]); every tile is one block of sources. Per block:
+//! are compact in the embedding, and inside every tile into groups of 32 that are compact too
+//! ([`Tiling::nested`]: the same k-d splits continued inside the tiles); every tile is one
+//! block of sources. Per block:
 //!
 //! 1. for each target tile, a lower bound of D² over (source tile × target tile) from boxes on
 //!    the first K embedding coordinates and balls on the rest; a tile beyond the largest level
@@ -300,7 +302,8 @@ fn prepare(
 ) -> Prepared {
     let n = emb.n();
     let dim = emb.dim();
-    let tiling = Tiling::new(emb, opts.tile, opts.split_coords);
+    // tiles compact in the embedding, and the target groups compact inside them
+    let tiling = Tiling::nested(emb, opts.tile, GROUP, opts.split_coords);
     let nt = tiling.n_tiles();
     let (perm, inv) = (tiling.perm(), tiling.inv());
     let wn = tiling.reordered_rows(emb);

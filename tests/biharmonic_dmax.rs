@@ -156,3 +156,49 @@ fn tiling_is_a_permutation_into_full_tiles() {
     // deterministic
     assert_eq!(Tiling::new(&e, 256, 8).perm(), t.perm());
 }
+
+/// Sum over the groups of `group` consecutive new indices of the squared diagonal of their box
+/// on the first `k` coordinates.
+fn group_box_sq_diagonals(e: &Embedding, t: &Tiling, group: usize, k: usize) -> f64 {
+    t.perm()
+        .chunks(group)
+        .map(|g| {
+            (0..k)
+                .map(|q| {
+                    let (lo, hi) = g.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |m, &v| {
+                        (m.0.min(e.row(v)[q]), m.1.max(e.row(v)[q]))
+                    });
+                    (hi - lo) * (hi - lo)
+                })
+                .sum::<f64>()
+        })
+        .sum()
+}
+
+#[test]
+fn nested_tiling_keeps_the_tiles_and_makes_compact_groups() {
+    let e = synthetic(1000, 10, 9);
+    let flat = Tiling::new(&e, 256, 8);
+    let nested = Tiling::nested(&e, 256, 32, 8);
+    assert_eq!(nested.n_tiles(), flat.n_tiles());
+    for t in 0..flat.n_tiles() {
+        let mut a = flat.perm()[flat.range(t)].to_vec();
+        let mut b = nested.perm()[nested.range(t)].to_vec();
+        a.sort_unstable();
+        b.sort_unstable();
+        assert_eq!(a, b, "tile {t} holds other vertices");
+    }
+    for (new, &old) in nested.perm().iter().enumerate() {
+        assert_eq!(nested.inv()[old], new);
+    }
+    // the groups of 32 of the nested order are k-d cells: much smaller boxes than runs of 32
+    // of the flat order (which are arbitrary subsets of their tile)
+    let (sf, sn) = (
+        group_box_sq_diagonals(&e, &flat, 32, 8),
+        group_box_sq_diagonals(&e, &nested, 32, 8),
+    );
+    assert!(sn < 0.7 * sf, "nested {sn} flat {sf}");
+    // group = tile is the flat tiling; deterministic
+    assert_eq!(Tiling::nested(&e, 256, 256, 8).perm(), flat.perm());
+    assert_eq!(Tiling::nested(&e, 256, 32, 8).perm(), nested.perm());
+}
