@@ -10,6 +10,9 @@
 //! | Loc  | scaling, rank estimate (Eq. 9), GoDec (Eq. 5) of the local subspace, Eq. 7 | [`crate::lowrank`] |
 //! | Glo  | the same on the global subspace, Eq. 8 | [`crate::lowrank`] |
 //!
+//! Loc and Glo are independent and run side by side when there are two or more threads; each
+//! column is then that subspace's own wall time, and the two overlap (see [`StageTimes`]).
+//!
 //! [`saliency_mesh`] handles a mesh with several connected components: each is processed on
 //! its own (own spectrum, own Dmax, own ranks); components too small for a spectrum get 0.
 
@@ -25,6 +28,7 @@ use crate::shape_context::ShapeContextParams;
 use crate::spectrum::{EigenSolver, SpectrumReport, lowfreq};
 pub use crate::stats::{pearson, top_overlap};
 use crate::{Error, Progress, Result, operators};
+use indicatif::ProgressBar;
 use serde::{Deserialize, Serialize};
 use std::str::FromStr;
 use std::time::Instant;
@@ -224,8 +228,12 @@ pub struct StageTimes {
     pub exp: f64,
     pub dist: f64,
     pub cont: f64,
+    /// Loc and Glo: each subspace's own wall time (copy of its rows, scaling, rank estimate,
+    /// GoDec, Eq. 7/8). With two or more threads the two run side by side, so `loc + glo`
+    /// exceeds the wall time they take together; `total` counts that wall time once.
     pub loc: f64,
     pub glo: f64,
+    /// Wall time of the whole run.
     pub total: f64,
 }
 
@@ -377,38 +385,37 @@ pub fn saliency(mesh: &TriMesh, params: &Params, progress: &Progress) -> Result<
     let rows_g = descriptor::global_rows(&params.shape_context, params.local_contours);
     let card = params.card_factor * n;
 
-    // The rank estimate and GoDec reduce over fixed chunks: identical for every thread count.
-    let t = Instant::now();
-    let mut xl = x.subrows(rows_l.start, rows_l.len()).to_owned();
-    params.scaling.apply(xl.as_mut());
-    let (rank_local, godec_local, local) = decompose(
-        xl.as_ref(),
-        params.rank_local,
-        card,
-        params,
-        par,
-        progress,
-        "local",
-    )?;
-    drop(xl);
-    times.loc = t.elapsed().as_secs_f64();
-
+    // Loc and Glo are independent: their decompositions run side by side under `par` (each
+    // rank estimate and GoDec reduces over fixed chunks, so neither result depends on the
+    // threads or on the other running beside it). Each stage's time is its own wall time
+    // (the copy of its rows, scaling, rank estimate, GoDec, Eq. 7/8), so with two or more
+    // threads Loc + Glo exceeds the wall time they take together (which `total` counts once).
     crate::cancel::check()?;
     let t = Instant::now();
-    let mut xg = x.subrows(rows_g.start, rows_g.len()).to_owned();
+    let xl = x.subrows(rows_l.start, rows_l.len()).to_owned();
+    let t_copy_l = t.elapsed().as_secs_f64();
+    let t = Instant::now();
+    let xg = x.subrows(rows_g.start, rows_g.len()).to_owned();
+    let t_copy_g = t.elapsed().as_secs_f64();
     drop(x);
-    params.scaling.apply(xg.as_mut());
-    let (rank_global, godec_global, global) = decompose(
-        xg.as_ref(),
-        params.rank_global,
-        card,
-        params,
+    // One spinner for both (two indicatif spinners on one terminal would overdraw each other).
+    let sp = progress.spinner("low-rank");
+    let sub = |mut xs: Mat<f64>, choice: RankChoice, name: &str| {
+        let t = Instant::now();
+        params.scaling.apply(xs.as_mut());
+        let out = decompose(xs.as_ref(), choice, card, params, par, progress, &sp, name);
+        (out, t.elapsed().as_secs_f64())
+    };
+    let ((local_out, t_loc), (global_out, t_glo)) = crate::linalg::join(
         par,
-        progress,
-        "global",
-    )?;
-    drop(xg);
-    times.glo = t.elapsed().as_secs_f64();
+        || sub(xl, params.rank_local, "local"),
+        || sub(xg, params.rank_global, "global"),
+    );
+    sp.finish_and_clear();
+    let (rank_local, godec_local, local) = local_out?;
+    let (rank_global, godec_global, global) = global_out?;
+    times.loc = t_copy_l + t_loc;
+    times.glo = t_copy_g + t_glo;
     times.total = t_all.elapsed().as_secs_f64();
 
     let stream = feats.stats.clone();
@@ -427,7 +434,9 @@ pub fn saliency(mesh: &TriMesh, params: &Params, progress: &Progress) -> Result<
     })
 }
 
-/// Rank choice, GoDec (Eq. 5) and Eq. 7/8 on one (scaled) subspace matrix `x` (d by 2n).
+/// Rank choice, GoDec (Eq. 5) and Eq. 7/8 on one (scaled) subspace matrix `x` (d by 2n),
+/// its steps reported on the spinner `sp` as `"{name}: …"`.
+#[allow(clippy::too_many_arguments)]
 fn decompose(
     x: MatRef<'_, f64>,
     choice: RankChoice,
@@ -435,13 +444,13 @@ fn decompose(
     params: &Params,
     par: Par,
     progress: &Progress,
+    sp: &ProgressBar,
     name: &str,
 ) -> Result<(RankUsed, GodecSummary, Vec<f64>)> {
-    let sp = progress.spinner(name);
     let max_rank = x.nrows().min(x.ncols());
     let used = match choice {
         RankChoice::Auto => {
-            sp.set_message("rank estimate");
+            sp.set_message(format!("{name}: rank estimate"));
             let rp = RankParams {
                 seed: params.seed,
                 ..params.rank.clone()
@@ -479,11 +488,10 @@ fn decompose(
             }
         }
     };
-    sp.set_message(format!("GoDec r = {}", used.rank));
+    sp.set_message(format!("{name}: GoDec r = {}", used.rank));
     let gp = params.godec_params(used.rank, card.min(x.nrows() * x.ncols()));
     let res = godec(x, &gp, par)?;
     let s = saliency_from_sparse(&res.sparse)?;
-    sp.finish_and_clear();
     let summary = GodecSummary {
         iterations: res.iterations,
         relative_error: res.relative_error(),
@@ -582,15 +590,19 @@ pub fn saliency_at_ranks(
     ranks
         .iter()
         .map(|&choice| {
-            let (rank, godec, values) = decompose(
+            let sp = progress.spinner(subspace.name());
+            let out = decompose(
                 xs.as_ref(),
                 choice,
                 card,
                 params,
                 par,
                 progress,
+                &sp,
                 subspace.name(),
-            )?;
+            );
+            sp.finish_and_clear();
+            let (rank, godec, values) = out?;
             Ok(RankedSaliency {
                 rank,
                 godec,
