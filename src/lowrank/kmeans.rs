@@ -157,15 +157,22 @@ pub fn kmeans(points: MatRef<'_, f64>, params: &KMeansParams, par: Par) -> Resul
             order.par_sort_unstable_by(cmp)
         }
     }
+    // The points copied in canonical order: every pass over them then streams through memory
+    // (read through `order`, the columns are scattered, and the Lloyd passes on all points were
+    // bound by the latency of those reads). The same values in the same order: the same bits.
+    let mut sorted = Mat::<f64>::zeros(d, n);
+    for (p, &j) in order.iter().enumerate() {
+        sorted.col_mut(p).copy_from(points.col(j));
+    }
     let full = Points {
-        x: points,
-        order: Some(&order),
+        x: sorted.as_ref(),
+        order: None,
     };
     let tol_abs = params.tol * mean_variance(&full);
 
     // Restarts, on a stratified subsample if asked.
     let sampled = params.sample.filter(|&s| s >= 1 && s < n);
-    let sample_mat = sampled.map(|ns| Mat::from_fn(d, ns, |i, p| points[(i, order[p * n / ns])]));
+    let sample_mat = sampled.map(|ns| Mat::from_fn(d, ns, |i, p| sorted[(i, p * n / ns)]));
     let (rp, tol_r) = match &sample_mat {
         Some(sm) => {
             let p = Points {
@@ -177,8 +184,8 @@ pub fn kmeans(points: MatRef<'_, f64>, params: &KMeansParams, par: Par) -> Resul
         }
         None => (
             Points {
-                x: points,
-                order: Some(&order),
+                x: sorted.as_ref(),
+                order: None,
             },
             tol_abs,
         ),
