@@ -37,7 +37,8 @@ Without MESH it measures lion.obj, dinosaur.obj, stanford-bunny.obj and armadill
 shared data folder (../shared/data/meshes or $MESHSAL_SHARED/data/meshes).
 Each run is a child process (peak RSS is per process). Columns: seconds of Exp (operators,
 spectrum, low-frequency model, curvature), Dist (embedding, exact Dmax, distance GEMMs), Cont
-(contours, perimeters, histograms), Loc and Glo (rank estimate + GoDec per subspace), total,
+(contours, perimeters, histograms), Loc and Glo (rank estimate + GoDec per subspace; each its
+own wall time: with 2 or more threads they run side by side and overlap), total,
 peak RSS, share of the source-by-target distances the exact prune skipped ('skipped': whole
 tiles and 32-vertex target groups) and of source-by-target tiles it skipped whole ('tiles
 skipped'), and the time the plain all-pairs distance GEMM (2·n²·dims flops) would take at the
@@ -377,6 +378,8 @@ fn markdown(rows: &[Row], args: &Args, ctx: &Ctx, rate: f64, load: Option<[f64; 
     }
     s += &format!(
         "\nMedians of {} run(s) per mesh, each in its own process; --threads {}, m = {}, prune {}. \
+         Loc and Glo: each subspace's own wall time; with 2 or more threads the two run side by \
+         side, so they overlap (the total counts that time once). \
          CPU: user + system seconds of the child (all threads). All-pairs GEMM: 2·n²·(m−1) \
          flops at the measured f64 GEMM rate {:.1} GFLOP/s (best of 7, 2048×{}×2048).",
         args.runs,
