@@ -1041,31 +1041,53 @@ impl Scaling {
 
     /// Scales the rows of a feature matrix (d by 2n, columns interleaved h, l) in place.
     /// Standard deviations are population ones (divide by the column count).
+    ///
+    /// The matrix is column-major, so it is walked column by column with one accumulator per
+    /// (row, group): every row's sums still add its entries in ascending column order, so the
+    /// result is bit for bit that of the row-by-row definition (`row_std_reference` in the
+    /// tests), at one pass over memory per step instead of one per row.
     pub fn apply(self, mut x: MatMut<'_, f64>) {
+        let groups = match self {
+            Scaling::None => return,
+            Scaling::RowStd => 2,
+            Scaling::RowStdJoint => 1,
+        };
         let (d, c) = (x.nrows(), x.ncols());
-        match self {
-            Scaling::None => {}
-            Scaling::RowStd => {
-                for par in 0..2 {
-                    let cols: Vec<usize> = (par..c).step_by(2).collect();
-                    for r in 0..d {
-                        let s = std_of(cols.iter().map(|&j| x[(r, j)]));
-                        if s > 0.0 {
-                            for &j in &cols {
-                                x[(r, j)] /= s;
-                            }
-                        }
-                    }
-                }
+        // Column j belongs to group j % groups; sums, then deviations, per (group, row).
+        let mut count = [0usize; 2];
+        let mut sum = vec![0.0f64; groups * d];
+        for j in 0..c {
+            let g = j % groups;
+            count[g] += 1;
+            let acc = &mut sum[g * d..(g + 1) * d];
+            for (r, a) in acc.iter_mut().enumerate() {
+                *a += x[(r, j)];
             }
-            Scaling::RowStdJoint => {
-                for r in 0..d {
-                    let s = std_of((0..c).map(|j| x[(r, j)]));
-                    if s > 0.0 {
-                        for j in 0..c {
-                            x[(r, j)] /= s;
-                        }
-                    }
+        }
+        let mean: Vec<f64> = sum
+            .iter()
+            .enumerate()
+            .map(|(i, &s)| s / count[i / d].max(1) as f64)
+            .collect();
+        let mut var = vec![0.0f64; groups * d];
+        for j in 0..c {
+            let g = j % groups;
+            let (m, acc) = (&mean[g * d..(g + 1) * d], &mut var[g * d..(g + 1) * d]);
+            for r in 0..d {
+                let v = x[(r, j)] - m[r];
+                acc[r] += v * v;
+            }
+        }
+        let std: Vec<f64> = var
+            .iter()
+            .enumerate()
+            .map(|(i, &v)| (v / count[i / d].max(1) as f64).sqrt())
+            .collect();
+        for j in 0..c {
+            let s = &std[(j % groups) * d..(j % groups + 1) * d];
+            for (r, &sr) in s.iter().enumerate() {
+                if sr > 0.0 {
+                    x[(r, j)] /= sr;
                 }
             }
         }
@@ -1090,19 +1112,4 @@ impl std::fmt::Display for Scaling {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.write_str(self.name())
     }
-}
-
-/// Population standard deviation (two-pass).
-fn std_of(it: impl Iterator<Item = f64> + Clone) -> f64 {
-    let (mut s, mut k) = (0.0, 0usize);
-    for v in it.clone() {
-        s += v;
-        k += 1;
-    }
-    if k == 0 {
-        return 0.0;
-    }
-    let mean = s / k as f64;
-    let var = it.map(|v| (v - mean) * (v - mean)).sum::<f64>() / k as f64;
-    var.sqrt()
 }

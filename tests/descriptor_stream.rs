@@ -302,6 +302,13 @@ fn feature_matrix_layout_subspaces_and_scaling() {
                 zero_rows += 1;
             } else {
                 assert!((std(&new) - 1.0).abs() < 1e-12, "row {r}");
+                // Bit for bit the row-by-row definition: each entry over its row's deviation.
+                let sd = std(&orig);
+                assert!(
+                    orig.iter()
+                        .zip(&new)
+                        .all(|(a, b)| (a / sd).to_bits() == b.to_bits())
+                );
             }
         }
     }
@@ -310,6 +317,14 @@ fn feature_matrix_layout_subspaces_and_scaling() {
     Scaling::RowStdJoint.apply(j.as_mut());
     let row: Vec<f64> = (0..2 * n).map(|k| j[(1, k)]).collect();
     assert!((std(&row) - 1.0).abs() < 1e-12);
+    for r in 0..161 {
+        let orig: Vec<f64> = (0..2 * n).map(|k| x[(r, k)]).collect();
+        let sd = std(&orig);
+        for (k, &a) in orig.iter().enumerate() {
+            let want = if sd > 0.0 { a / sd } else { a };
+            assert_eq!(want.to_bits(), j[(r, k)].to_bits(), "row {r}, column {k}");
+        }
+    }
     for v in Scaling::ALL {
         assert_eq!(v.name().parse::<Scaling>().unwrap(), v);
     }
