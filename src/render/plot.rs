@@ -166,8 +166,18 @@ pub fn loglog(
         blue,
         2,
     );
-    // the points and their labels
+    // the points and their labels: each label takes the first of four places beside its point
+    // (right or left, above or below) that stays inside the image and clear of the points and
+    // of the labels already placed, the first place when none is
     let red = [214, 39, 40, 255];
+    let style = TextStyle::new(10).color([60, 60, 60, 255]);
+    let mut placed: Vec<[i64; 4]> = pts
+        .iter()
+        .map(|p| {
+            let (x, y) = (px(p.x) as i64, py(p.y) as i64);
+            [x - 4, y - 4, x + 5, y + 5]
+        })
+        .collect();
     for p in &pts {
         let (cx, cy) = (px(p.x), py(p.y));
         for dy in -4i64..=4 {
@@ -177,8 +187,26 @@ pub fn loglog(
                 }
             }
         }
-        let style = TextStyle::new(10).color([60, 60, 60, 255]);
-        draw_text(&mut img, &p.label, cx as i64 + 7, cy as i64 - 12, &style);
+        let (tw, th) = (text_width(&p.label, &style) as i64, 13i64);
+        let (cx, cy) = (cx as i64, cy as i64);
+        let places = [
+            (cx + 7, cy - 12),
+            (cx + 7, cy + 2),
+            (cx - 7 - tw, cy - 12),
+            (cx - 7 - tw, cy + 2),
+        ];
+        let clear = |&(x, y): &(i64, i64)| {
+            x >= 0
+                && y >= 0
+                && x + tw <= w as i64
+                && y + th <= h as i64
+                && placed
+                    .iter()
+                    .all(|r| x + tw <= r[0] || r[2] <= x || y + th <= r[1] || r[3] <= y)
+        };
+        let (x, y) = places.iter().copied().find(clear).unwrap_or(places[0]);
+        placed.push([x, y, x + tw, y + th]);
+        draw_text(&mut img, &p.label, x, y, &style);
     }
     draw_text_centered(
         &mut img,
