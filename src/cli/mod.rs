@@ -34,7 +34,7 @@ pub const DEFAULT_MAX_VERTICES: usize = 2_000_000;
 #[command(name = "meshsal", version, about, after_help = EXIT_CODES)]
 struct Cli {
     /// Worker threads (default 2, by measurement: this machine has 2 cores; dinosaur's
-    /// Dist + Cont stream ran 1.45× faster with 2 than with 1). Used by the spectrum, Dmax,
+    /// Dist + Cont stream ran 1.86× faster with 2 than with 1). Used by the spectrum, Dmax,
     /// the O(n²) distance + contour stream, the rank estimate and GoDec. Results do not
     /// depend on it (bit for bit).
     #[arg(long, global = true)]
