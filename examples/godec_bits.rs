@@ -13,7 +13,7 @@
 //! iteration count and the stop reason), the iterations and the time per iteration; the
 //! 1- and 2-thread hashes must be equal, and equal to those of the code before a change.
 use meshsal::Progress;
-use meshsal::io::npy::{read_npy, write_npy_1d, write_npy_2d};
+use meshsal::io::npy::{read_npy, read_npy_matrix, write_npy_1d, write_npy_2d};
 use meshsal::io::read_clean_mesh;
 use meshsal::linalg::{Mat, Par};
 use meshsal::lowrank::godec::{GodecResult, godec};
@@ -74,8 +74,7 @@ fn subspaces(mesh_path: &Path, cache: &Path, params: &Params) -> Vec<(Subspace, 
         return subs
             .iter()
             .map(|&s| {
-                let (sh, v) = read_npy(&file(s, "x")).unwrap();
-                let x = Mat::from_fn(sh[0], sh[1], |i, j| v[i * sh[1] + j]);
+                let x = read_npy_matrix(&file(s, "x")).unwrap();
                 let (_, r) = read_npy(&file(s, "rank")).unwrap();
                 (s, x, r[0] as usize)
             })

@@ -6,7 +6,7 @@
 //! (rank estimate, GoDec, Eq. 7/8 of each subspace on two threads) one after the other, then
 //! side by side (`rayon::join`, as `saliency::saliency` runs them); both must give the same
 //! bits. Prints each pair, the medians and how many pairs the side-by-side run won.
-use meshsal::io::npy::read_npy;
+use meshsal::io::npy::read_npy_matrix;
 use meshsal::linalg::{Mat, Par};
 use meshsal::lowrank::godec::godec;
 use meshsal::lowrank::rank::{RankParams, estimate_rank};
@@ -44,10 +44,7 @@ fn main() {
         .unwrap();
     let params = Params::default();
     let par = Par::rayon(2);
-    let load = |sub: &str| {
-        let (sh, v) = read_npy(&cache.join(format!("{stem}_{sub}_x.npy"))).unwrap();
-        Mat::from_fn(sh[0], sh[1], |i, j| v[i * sh[1] + j])
-    };
+    let load = |sub: &str| read_npy_matrix(&cache.join(format!("{stem}_{sub}_x.npy"))).unwrap();
     let (xl, xg) = (load("local"), load("global"));
     let bits =
         |a: &[f64], b: &[f64]| -> Vec<u64> { a.iter().chain(b).map(|v| v.to_bits()).collect() };

@@ -3,8 +3,7 @@
 //! [runs] [threads]`. CACHE_DIR must hold `godec_bits`' `.npy` files for MESH (run that first).
 //! Prints per subspace a hash of the k-means output bits (centres, labels, inertia, iterations)
 //! and the rank, and the median time of `estimate_rank` and of the k-means alone.
-use meshsal::io::npy::read_npy;
-use meshsal::linalg::Mat;
+use meshsal::io::npy::read_npy_matrix;
 use meshsal::lowrank::kmeans::{KMeansParams, kmeans};
 use meshsal::lowrank::rank::{RankParams, estimate_rank};
 use meshsal::saliency::Params;
@@ -25,8 +24,7 @@ fn main() {
     let par = meshsal::linalg::par_for_threads(threads);
     let params = Params::default();
     for sub in ["local", "global"] {
-        let (sh, v) = read_npy(&cache.join(format!("{stem}_{sub}_x.npy"))).unwrap();
-        let x = Mat::from_fn(sh[0], sh[1], |i, j| v[i * sh[1] + j]);
+        let x = read_npy_matrix(&cache.join(format!("{stem}_{sub}_x.npy"))).unwrap();
         let rp = RankParams {
             seed: params.seed,
             ..params.rank.clone()

@@ -1,7 +1,7 @@
 //! Writers round-trip: PLY (mesh, colors, properties, face colors), .npy, .csv.
 
 use meshsal::io::csv::{read_csv_column, write_csv};
-use meshsal::io::npy::{read_npy, write_npy_1d, write_npy_2d};
+use meshsal::io::npy::{read_npy, read_npy_matrix, write_npy_1d, write_npy_2d};
 use meshsal::io::ply::{
     PlyOptions, read_ply_contents, write_ply, write_ply_face_colors, write_ply_with,
 };
@@ -84,6 +84,14 @@ fn npy_roundtrip() {
     assert_eq!(shape, vec![250, 4]);
     assert_eq!(back, v);
     assert!(write_npy_2d(&p, 3, 4, &v).is_err());
+    // As a matrix: entry (i, j) is the C-order value i·cols + j; a 1-D file is an error naming it.
+    let m = read_npy_matrix(&p).unwrap();
+    assert_eq!((m.nrows(), m.ncols()), (250, 4));
+    assert!((0..250).all(|i| (0..4).all(|j| m[(i, j)] == v[i * 4 + j])));
+    let one = tmp("v1.npy");
+    write_npy_1d(&one, &v).unwrap();
+    let e = read_npy_matrix(&one).unwrap_err().to_string();
+    assert!(e.contains("v1.npy") && e.contains("2-D"), "{e}");
 }
 
 #[test]

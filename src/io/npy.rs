@@ -79,6 +79,23 @@ pub fn read_npy(path: &Path) -> Result<(Vec<usize>, Vec<f64>)> {
     parse_npy(&data).map_err(|e| Error::input(path, e))
 }
 
+/// Reads a 2-D `.npy` file (any dtype and order [`read_npy`] accepts) as a matrix.
+///
+/// - returns #rows by #cols, the array's `shape`; a file of another dimension is an error
+///   naming the file
+pub fn read_npy_matrix(path: &Path) -> Result<crate::linalg::Mat<f64>> {
+    let (shape, v) = read_npy(path)?;
+    match shape[..] {
+        [rows, cols] => Ok(crate::linalg::Mat::from_fn(rows, cols, |i, j| {
+            v[i * cols + j]
+        })),
+        _ => Err(Error::input(
+            path,
+            format!("expected a 2-D array, the file holds shape {shape:?}"),
+        )),
+    }
+}
+
 /// [`read_npy`] on bytes in memory.
 pub fn parse_npy(data: &[u8]) -> std::result::Result<(Vec<usize>, Vec<f64>), String> {
     if !data.starts_with(MAGIC) {
