@@ -168,13 +168,14 @@ fn assert_interrupt_line(err: &str) {
     assert!(!err.contains("panicked"), "{err}");
 }
 
-/// A real saliency run (bumpy sphere, 10,242 vertices) signalled at several points of the
+/// A real saliency run (bumpy sphere, 40,962 vertices) signalled at several points of the
 /// pipeline (spectrum, the O(n²) stream, GoDec, depending on the machine's speed): every time
 /// exit code 130 within 2 s of the signal, and no output folder.
 #[test]
 fn saliency_stops_on_sigint() {
     let d = tmp_dir("interrupt-saliency");
-    let m = meshsal::mesh::generate::bumpy_sphere(5, &meshsal::mesh::generate::demo_bumps());
+    // Not the 10k sphere: on a Zen 3 machine its whole run ended within the 3 s below.
+    let m = meshsal::mesh::generate::bumpy_sphere(6, &meshsal::mesh::generate::demo_bumps());
     let mesh = d.join("bumpy.obj");
     std::fs::write(
         &mesh,
