@@ -1043,9 +1043,9 @@ impl Scaling {
     /// Standard deviations are population ones (divide by the column count).
     ///
     /// The matrix is column-major, so it is walked column by column with one accumulator per
-    /// (row, group): every row's sums still add its entries in ascending column order, so the
-    /// result is bit for bit that of the row-by-row definition (`row_std_reference` in the
-    /// tests), at one pass over memory per step instead of one per row.
+    /// (group, row): every row's sums still add its entries in ascending column order, so the
+    /// result is bit for bit that of the row-by-row definition (checked in
+    /// `tests/descriptor_stream.rs`), at one pass over memory per step instead of one per row.
     pub fn apply(self, mut x: MatMut<'_, f64>) {
         let groups = match self {
             Scaling::None => return,
@@ -1053,41 +1053,34 @@ impl Scaling {
             Scaling::RowStdJoint => 1,
         };
         let (d, c) = (x.nrows(), x.ncols());
-        // Column j belongs to group j % groups; sums, then deviations, per (group, row).
-        let mut count = [0usize; 2];
-        let mut sum = vec![0.0f64; groups * d];
+        // Column j belongs to group j % groups, which holds ⌈(c − g) / groups⌉ columns.
+        let count = |g: usize| c.saturating_sub(g).div_ceil(groups).max(1) as f64;
+        let rows = |j: usize| (j % groups) * d..(j % groups + 1) * d;
+        let mut mean = vec![0.0f64; groups * d];
         for j in 0..c {
-            let g = j % groups;
-            count[g] += 1;
-            let acc = &mut sum[g * d..(g + 1) * d];
-            for (r, a) in acc.iter_mut().enumerate() {
-                *a += x[(r, j)];
+            let r = rows(j);
+            for (i, a) in mean[r].iter_mut().enumerate() {
+                *a += x[(i, j)];
             }
         }
-        let mean: Vec<f64> = sum
-            .iter()
-            .enumerate()
-            .map(|(i, &s)| s / count[i / d].max(1) as f64)
-            .collect();
-        let mut var = vec![0.0f64; groups * d];
+        for (k, m) in mean.iter_mut().enumerate() {
+            *m /= count(k / d);
+        }
+        let mut std = vec![0.0f64; groups * d];
         for j in 0..c {
-            let g = j % groups;
-            let (m, acc) = (&mean[g * d..(g + 1) * d], &mut var[g * d..(g + 1) * d]);
-            for r in 0..d {
-                let v = x[(r, j)] - m[r];
-                acc[r] += v * v;
+            let r = rows(j);
+            for (i, (a, m)) in std[r.clone()].iter_mut().zip(&mean[r]).enumerate() {
+                let v = x[(i, j)] - m;
+                *a += v * v;
             }
         }
-        let std: Vec<f64> = var
-            .iter()
-            .enumerate()
-            .map(|(i, &v)| (v / count[i / d].max(1) as f64).sqrt())
-            .collect();
+        for (k, s) in std.iter_mut().enumerate() {
+            *s = (*s / count(k / d)).sqrt();
+        }
         for j in 0..c {
-            let s = &std[(j % groups) * d..(j % groups + 1) * d];
-            for (r, &sr) in s.iter().enumerate() {
-                if sr > 0.0 {
-                    x[(r, j)] /= sr;
+            for (i, &s) in std[rows(j)].iter().enumerate() {
+                if s > 0.0 {
+                    x[(i, j)] /= s;
                 }
             }
         }

@@ -308,16 +308,14 @@ impl Contours {
         }
         let first = self.pts.len();
         *slot = [self.cur, first as u32];
-        let (p, q) = if a < b { (a, b) } else { (b, a) };
+        let (p, q) = (a.min(b), a.max(b));
         let (dp, dq) = (dist(p), dist(q));
-        let (ph, qh, pl, ql) = (xh[p], xh[q], xl[p], xl[q]);
         let hi = la.max(lb);
         for j in lo + 1..hi + 1 {
-            let t = self.levels[j as usize - 1];
-            let s = (t - dp) / (dq - dp);
+            let pp = self.crossing(j, (p, q), (dp, dq), (xh, xl));
             self.npts[j as usize - 1] += 1;
             self.pts.push(Point {
-                p: [lerp(ph, qh, s), lerp(pl, ql, s)],
+                p: pp,
                 w: [0.0; 2],
                 cnt: 0.0,
                 lvl: j,
@@ -326,9 +324,24 @@ impl Contours {
         first.wrapping_sub(lo as usize + 1)
     }
 
+    /// Where level j crosses the edge (p, q) (p < q, distances `dp`, `dq`), on both models:
+    /// `lerp(x_p, x_q, (t_j − dp) / (dq − dp))` — the one formula of every crossing point, so a
+    /// point computed twice has the same bits.
+    #[inline(always)]
+    fn crossing(
+        &self,
+        j: u8,
+        (p, q): (usize, usize),
+        (dp, dq): (f64, f64),
+        (xh, xl): (&[[f64; 3]], &[[f64; 3]]),
+    ) -> [[f64; 3]; 2] {
+        let s = (self.levels[j as usize - 1] - dp) / (dq - dp);
+        [lerp(xh[p], xh[q], s), lerp(xl[p], xl[q], s)]
+    }
+
     /// The crossing point on level j of an edge `e` = (a, b) that crosses only that level
     /// (|ℓ(a) − ℓ(b)| = 1), on both models, and its index in `pts`, without a branch: the
-    /// point is computed (the same bits as by [`Contours::edge_offset`]) and written past the
+    /// point is computed ([`Contours::crossing`], as by [`Contours::edge_offset`]) and written past the
     /// end of `pts`, which grows by it only on the edge's first visit for the current source.
     /// `pts` must have room for one more point.
     #[inline(always)]
@@ -344,10 +357,7 @@ impl Contours {
         let new = slot[0] != self.cur;
         let first = self.pts.len();
         let (p, q) = (a.min(b), a.max(b));
-        let (dp, dq) = (dist(p), dist(q));
-        let t = self.levels[j as usize - 1];
-        let s = (t - dp) / (dq - dp);
-        let pp = [lerp(xh[p], xh[q], s), lerp(xl[p], xl[q], s)];
+        let pp = self.crossing(j, (p, q), (dist(p), dist(q)), (xh, xl));
         self.pts.spare_capacity_mut()[0].write(Point {
             p: pp,
             w: [0.0; 2],

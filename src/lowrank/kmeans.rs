@@ -164,10 +164,7 @@ pub fn kmeans(points: MatRef<'_, f64>, params: &KMeansParams, par: Par) -> Resul
     for (p, &j) in order.iter().enumerate() {
         sorted.col_mut(p).copy_from(points.col(j));
     }
-    let full = Points {
-        x: sorted.as_ref(),
-        order: None,
-    };
+    let full = Points { x: sorted.as_ref() };
     let tol_abs = params.tol * mean_variance(&full);
 
     // Restarts, on a stratified subsample if asked.
@@ -175,20 +172,11 @@ pub fn kmeans(points: MatRef<'_, f64>, params: &KMeansParams, par: Par) -> Resul
     let sample_mat = sampled.map(|ns| Mat::from_fn(d, ns, |i, p| sorted[(i, p * n / ns)]));
     let (rp, tol_r) = match &sample_mat {
         Some(sm) => {
-            let p = Points {
-                x: sm.as_ref(),
-                order: None,
-            };
+            let p = Points { x: sm.as_ref() };
             let t = params.tol * mean_variance(&p);
             (p, t)
         }
-        None => (
-            Points {
-                x: sorted.as_ref(),
-                order: None,
-            },
-            tol_abs,
-        ),
+        None => (full, tol_abs),
     };
     let rp_norms = point_norms(&rp);
     let runs = dense::par_map(params.restarts, par, |r| {
@@ -248,28 +236,24 @@ fn order_weight(i: usize) -> f64 {
     1.0 + (i as f64 * phi).fract()
 }
 
-/// Points in a fixed order: column `order[p]` of `x` is point p (or column p without order).
+/// Points in canonical order: column p of `x` is point p (`kmeans` copies them so).
+#[derive(Clone, Copy)]
 struct Points<'a> {
     x: MatRef<'a, f64>,
-    order: Option<&'a [usize]>,
 }
 
 impl Points<'_> {
     fn len(&self) -> usize {
-        self.order.map_or(self.x.ncols(), |o| o.len())
+        self.x.ncols()
     }
     fn dim(&self) -> usize {
         self.x.nrows()
-    }
-    #[inline]
-    fn col_index(&self, p: usize) -> usize {
-        self.order.map_or(p, |o| o[p])
     }
     /// Point p (the input has contiguous columns: `kmeans` makes sure of it).
     #[inline]
     fn col(&self, p: usize) -> &[f64] {
         self.x
-            .col(self.col_index(p))
+            .col(p)
             .try_as_col_major()
             .expect("k-means points have contiguous columns")
             .as_slice()
@@ -330,8 +314,8 @@ fn gemm_dist(
     buf: &mut Mat<f64>,
 ) {
     let w = sel.len();
-    let xb = match (sel, p.order) {
-        (Sel::Range(q0, _), None) => p.x.subcols(q0, w),
+    let xb = match sel {
+        Sel::Range(q0, _) => p.x.subcols(q0, w),
         _ => {
             for jj in 0..w {
                 let col = buf
@@ -1377,10 +1361,7 @@ mod tests {
                     }
                     let x = points(d, n, (d * 31 + n) as u64);
                     let cs = points(d, t, (t * 17 + d) as u64);
-                    let p = Points {
-                        x: x.as_ref(),
-                        order: None,
-                    };
+                    let p = Points { x: x.as_ref() };
                     let xn = point_norms(&p);
                     let cn = centre_norms(cs.as_ref());
                     let all = distances(&p, &xn, cs.as_ref());
@@ -1400,7 +1381,7 @@ mod tests {
     }
 
     /// `candidate_distances` of any increasing selection gives the bits of the same entries of
-    /// `distances`, with and without a point order, for point counts whose last block of
+    /// `distances`, on the points and on them in reverse column order, for point counts whose last block of
     /// `distances` is short (faer's small-matrix kernel there) or long.
     #[test]
     fn candidate_distances_are_the_entries_of_distances() {
@@ -1412,12 +1393,9 @@ mod tests {
         ] {
             let x = points(d, n, (d * n) as u64);
             let cs = points(d, t, 7 + t as u64);
-            let order: Vec<usize> = (0..n).rev().collect();
-            for ord in [None, Some(&order[..])] {
-                let p = Points {
-                    x: x.as_ref(),
-                    order: ord,
-                };
+            let reversed = Mat::from_fn(d, n, |i, q| x[(i, n - 1 - q)]);
+            for xs in [&x, &reversed] {
+                let p = Points { x: xs.as_ref() };
                 let xn = point_norms(&p);
                 let cn = centre_norms(cs.as_ref());
                 let all = distances(&p, &xn, cs.as_ref());
