@@ -43,7 +43,7 @@ use crate::biharmonic::{
 use crate::linalg::{Mat, MatMut, MatRef, Par};
 use crate::mesh::TriMesh;
 use crate::progress::Progress;
-use crate::shape_context::{Contours, ShapeContextParams, count_reached8, edge_ids, level_index};
+use crate::shape_context::{Contours, ShapeContextParams, edge_ids, level_indices};
 use crate::{Error, Result};
 use std::ops::Range;
 use std::str::FromStr;
@@ -953,19 +953,8 @@ fn epilogue(
     if let Some(i) = own {
         drow[i] = 0.0;
     }
-    // ℓ = #{j : t_j ≤ d}, counted 8 vertices at a time in f64 lanes (vectorizes)
-    let mut dch = drow.chunks_exact(8);
-    let mut lch = lrow.chunks_exact_mut(8);
-    for (dc, lc) in (&mut dch).zip(&mut lch) {
-        let x: [f64; 8] = dc.try_into().unwrap();
-        let cnt = count_reached8(&x, levels);
-        for k in 0..8 {
-            lc[k] = cnt[k] as u8;
-        }
-    }
-    for (l, &x) in lch.into_remainder().iter_mut().zip(dch.remainder()) {
-        *l = level_index(x, levels);
-    }
+    // ℓ = #{j : t_j ≤ d}
+    level_indices(drow, levels, lrow);
     // per group and per tile (min, max)
     let (mut lo, mut hi) = (u8::MAX, 0u8);
     for ((lc, a), b) in lrow.chunks(group).zip(gmin.iter_mut()).zip(gmax.iter_mut()) {

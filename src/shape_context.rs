@@ -94,14 +94,83 @@ pub fn level_index(d: f64, levels: &[f64]) -> u8 {
     l
 }
 
-/// For eight values x, the number of thresholds `t` with `x ≥ t` each (as f64 lanes, so the
-/// loop vectorizes; NaN reaches none): [`level_index`] eight at a time when `t` are the levels.
+/// The level indices `l[i] = level_index(d[i], t)` of a row of distances, for ascending `t`
+/// (at most 254 levels, so every index fits a byte; NaN is at level 0).
+///
+/// - `d`  #v distances
+/// - `t`  the levels
+/// - `l`  #v level indices (output)
+///
+/// Counted 8 distances at a time as integer compare masks (AVX2 when the CPU has it: 2 compares
+/// and 2 subtractions per level, one narrowing to bytes per 8 distances).
 #[inline(always)]
-pub(crate) fn count_reached8(x: &[f64; 8], t: &[f64]) -> [f64; 8] {
-    let mut cnt = [0.0f64; 8];
+pub(crate) fn level_indices(d: &[f64], t: &[f64], l: &mut [u8]) {
+    assert!(t.len() <= 254 && l.len() == d.len());
+    #[cfg(target_arch = "x86_64")]
+    if crate::linalg::has_avx2() {
+        // SAFETY: the CPU has AVX2; the lengths are checked
+        unsafe { level_indices_avx2(d, t, l) };
+        return;
+    }
+    level_indices_tail(d, t, l);
+}
+
+/// The portable form of [`level_indices`] (and the tail of its AVX2 form).
+#[inline(always)]
+fn level_indices_tail(d: &[f64], t: &[f64], l: &mut [u8]) {
+    for (l, &x) in l.iter_mut().zip(d) {
+        *l = level_index(x, t);
+    }
+}
+
+/// [`level_indices`] with AVX2: per 8 distances, the masks of `x ≥ t_j` (all ones, i.e. −1, as
+/// 64-bit integers) subtracted from two counters, which are then narrowed to 8 bytes.
+///
+/// # Safety
+/// The CPU has AVX2; `l.len() == d.len()`, `t.len() ≤ 254`.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn level_indices_avx2(d: &[f64], t: &[f64], l: &mut [u8]) {
+    use std::arch::x86_64::*;
+    let n8 = d.len() / 8 * 8;
+    // the i32 lanes [c0, c4, c1, c5 | c2, c6, c3, c7] of (c0..3) | (c4..7) << 32, in order
+    let order = _mm256_setr_epi32(0, 2, 4, 6, 1, 3, 5, 7);
+    let mut i = 0;
+    while i < n8 {
+        // SAFETY: i + 8 ≤ d.len() = l.len()
+        unsafe {
+            let x0 = _mm256_loadu_pd(d.as_ptr().add(i));
+            let x1 = _mm256_loadu_pd(d.as_ptr().add(i + 4));
+            let (mut c0, mut c1) = (_mm256_setzero_si256(), _mm256_setzero_si256());
+            for &tj in t {
+                let tv = _mm256_set1_pd(tj);
+                let m0 = _mm256_castpd_si256(_mm256_cmp_pd::<_CMP_GE_OQ>(x0, tv));
+                let m1 = _mm256_castpd_si256(_mm256_cmp_pd::<_CMP_GE_OQ>(x1, tv));
+                c0 = _mm256_sub_epi64(c0, m0);
+                c1 = _mm256_sub_epi64(c1, m1);
+            }
+            // counts ≤ 254: one i32 lane each, then bytes
+            let c = _mm256_or_si256(c0, _mm256_slli_epi64::<32>(c1));
+            let c = _mm256_permutevar8x32_epi32(c, order);
+            let w = _mm_packus_epi32(_mm256_castsi256_si128(c), _mm256_extracti128_si256::<1>(c));
+            let b = _mm_packus_epi16(w, w);
+            _mm_storel_epi64(l.as_mut_ptr().add(i) as *mut __m128i, b);
+        }
+        i += 8;
+    }
+    level_indices_tail(&d[n8..], t, &mut l[n8..]);
+}
+
+/// For eight values x, the number of thresholds `t` with `x ≥ t` each (NaN reaches none):
+/// [`level_index`] eight at a time when `t` are the levels. Counted in 64-bit integer lanes
+/// (a compare mask subtracted per threshold), so the loop vectorizes and the counts narrow to
+/// bytes without a float conversion.
+#[inline(always)]
+pub(crate) fn count_reached8(x: &[f64; 8], t: &[f64]) -> [u64; 8] {
+    let mut cnt = [0u64; 8];
     for &t in t {
         for k in 0..8 {
-            cnt[k] += if x[k] >= t { 1.0 } else { 0.0 };
+            cnt[k] += (x[k] >= t) as u64;
         }
     }
     cnt
