@@ -684,6 +684,15 @@ fn histogram_sq(
         }
         return;
     }
+    #[cfg(target_arch = "x86_64")]
+    if bins <= 16
+        && !h.iter().any(|x| x.to_bits() == (-0.0f64).to_bits())
+        && crate::linalg::has_avx2()
+    {
+        // SAFETY: the CPU has AVX2; bins ≤ 16, w.len() = q.len(), h.len() = bins
+        unsafe { histogram_sq_avx2(q, w, edges, rmax, h) };
+        return;
+    }
     // the inner thresholds Q_1..Q_{bins-1} in squared-distance space
     let inner = &mut thr[..bins - 1];
     for (k, t) in inner.iter_mut().enumerate() {
@@ -716,6 +725,119 @@ fn histogram_sq(
             *x += w;
         }
     }
+}
+
+/// [`histogram_sq`] for at most 16 bins with AVX2, after the max (a finite `rmax > 0` whose
+/// scale `bins / rmax` is finite), the same bits: the inner thresholds of [`bin_threshold`] and
+/// [`sq_threshold`] four at a time (each the least double with its property, so the lanes
+/// find the same values), then the bins held in four registers, lane b the sum of bin b. Per
+/// point, the lanes b with `Q_b ≤ q < Q_{b+1}` (Q_0 = −∞, Q_bins = +∞: numpy's bin, the
+/// number of inner thresholds ≤ q, as the thresholds ascend; NaN is in none) add `w`, the
+/// others `+0.0`, which leaves every value but −0.0 unchanged (the caller keeps bins that are
+/// −0.0 off this path): each bin sums its points' weights in point order, as the plain pass.
+///
+/// # Safety
+/// The CPU has AVX2; `edges.len() = h.len() + 1 ≤ 17`, `w.len() = q.len()`.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn histogram_sq_avx2(q: &[f64], w: &[f64], edges: &[f64], rmax: f64, h: &mut [f64]) {
+    use std::arch::x86_64::*;
+    let bins = edges.len() - 1;
+    debug_assert!(bins <= 16 && h.len() == bins && w.len() == q.len());
+    // lane k: the inner edge e_{k+1} (1.0 past the last one: a valid input, unused)
+    let mut e = [1.0f64; 16];
+    e[..bins - 1].copy_from_slice(&edges[1..bins]);
+    let mut thr = [0.0f64; 16];
+    let rv = _mm256_set1_pd(rmax);
+    let zero = _mm256_setzero_pd();
+    let one = _mm256_set1_epi64x(1);
+    // x ↦ the next double up / down (x ≥ +0 / x > 0: the bits ± 1)
+    let up = |x: __m256d| _mm256_castsi256_pd(_mm256_add_epi64(_mm256_castpd_si256(x), one));
+    let down = |x: __m256d| _mm256_castsi256_pd(_mm256_sub_epi64(_mm256_castpd_si256(x), one));
+    for j in 0..4 {
+        // SAFETY: 4j + 4 ≤ 16
+        let ev = unsafe { _mm256_loadu_pd(e.as_ptr().add(4 * j)) };
+        // bin_threshold: the least c ≥ 0 with fl(c / rmax) ≥ e (c = e·rmax > 0 or +0)
+        let mut c = _mm256_mul_pd(ev, rv);
+        loop {
+            let m = _mm256_cmp_pd::<_CMP_LT_OQ>(_mm256_div_pd(c, rv), ev);
+            if _mm256_movemask_pd(m) == 0 {
+                break;
+            }
+            c = _mm256_blendv_pd(c, up(c), m);
+        }
+        loop {
+            let dn = down(c);
+            let m = _mm256_and_pd(
+                _mm256_cmp_pd::<_CMP_GT_OQ>(c, zero),
+                _mm256_cmp_pd::<_CMP_GE_OQ>(_mm256_div_pd(dn, rv), ev),
+            );
+            if _mm256_movemask_pd(m) == 0 {
+                break;
+            }
+            c = _mm256_blendv_pd(c, dn, m);
+        }
+        // sq_threshold: the least x ≥ 0 with fl(√x) ≥ c (x = c·c ≥ +0, c ≤ rmax)
+        let mut x = _mm256_mul_pd(c, c);
+        loop {
+            let m = _mm256_cmp_pd::<_CMP_LT_OQ>(_mm256_sqrt_pd(x), c);
+            if _mm256_movemask_pd(m) == 0 {
+                break;
+            }
+            x = _mm256_blendv_pd(x, up(x), m);
+        }
+        loop {
+            let dn = down(x);
+            let m = _mm256_and_pd(
+                _mm256_cmp_pd::<_CMP_GT_OQ>(x, zero),
+                _mm256_cmp_pd::<_CMP_GE_OQ>(_mm256_sqrt_pd(dn), c),
+            );
+            if _mm256_movemask_pd(m) == 0 {
+                break;
+            }
+            x = _mm256_blendv_pd(x, dn, m);
+        }
+        // SAFETY: 4j + 4 ≤ 16
+        unsafe { _mm256_storeu_pd(thr.as_mut_ptr().add(4 * j), x) };
+    }
+    // bin b = [lo_b, hi_b): lo = (−∞, Q_1, …, Q_{bins−1}), hi = (Q_1, …, Q_{bins−1}, +∞);
+    // lanes past the bins NaN (in no bin)
+    let (mut lo, mut hi) = ([f64::NAN; 16], [f64::NAN; 16]);
+    lo[0] = f64::NEG_INFINITY;
+    lo[1..bins].copy_from_slice(&thr[..bins - 1]);
+    hi[..bins - 1].copy_from_slice(&thr[..bins - 1]);
+    hi[bins - 1] = f64::INFINITY;
+    let mut acc = [0.0f64; 16];
+    acc[..bins].copy_from_slice(h);
+    // SAFETY: every load and store is of 4 lanes at 4j, j < 4, of 16-lane arrays
+    unsafe {
+        let ld = |a: &[f64; 16], j: usize| _mm256_loadu_pd(a.as_ptr().add(4 * j));
+        let (lo0, lo1, lo2, lo3) = (ld(&lo, 0), ld(&lo, 1), ld(&lo, 2), ld(&lo, 3));
+        let (hi0, hi1, hi2, hi3) = (ld(&hi, 0), ld(&hi, 1), ld(&hi, 2), ld(&hi, 3));
+        let (mut a0, mut a1, mut a2, mut a3) = (ld(&acc, 0), ld(&acc, 1), ld(&acc, 2), ld(&acc, 3));
+        let add = |a: __m256d, qv: __m256d, wv: __m256d, lo: __m256d, hi: __m256d| {
+            let m = _mm256_and_pd(
+                _mm256_cmp_pd::<_CMP_GE_OQ>(qv, lo),
+                _mm256_cmp_pd::<_CMP_LT_OQ>(qv, hi),
+            );
+            _mm256_add_pd(a, _mm256_and_pd(m, wv))
+        };
+        for (&qi, &wi) in q.iter().zip(w) {
+            let (qv, wv) = (_mm256_set1_pd(qi), _mm256_set1_pd(wi));
+            a0 = add(a0, qv, wv, lo0, hi0);
+            a1 = add(a1, qv, wv, lo1, hi1);
+            a2 = add(a2, qv, wv, lo2, hi2);
+            a3 = add(a3, qv, wv, lo3, hi3);
+        }
+        let st = |a: &mut [f64; 16], j: usize, v: __m256d| {
+            _mm256_storeu_pd(a.as_mut_ptr().add(4 * j), v)
+        };
+        st(&mut acc, 0, a0);
+        st(&mut acc, 1, a1);
+        st(&mut acc, 2, a2);
+        st(&mut acc, 3, a3);
+    }
+    h.copy_from_slice(&acc[..bins]);
 }
 
 /// The least double `q ≥ 0` with `fl(√q) ≥ t`, for a finite `t ≥ 0` at most `fl(√f64::MAX)`:
@@ -1114,6 +1236,68 @@ mod tests {
         assert_eq!(h[0], 3.0);
     }
 
+    /// [`histogram_sq`] (its register-bins form for ≤ 16 bins with AVX2, the counted form
+    /// otherwise) against the plain formula, bit for bit, from the same starting bins: NaN and
+    /// infinite weights, −0.0 weights and bins, NaN distances, all-equal points, one point,
+    /// rmax = 0.
+    #[test]
+    fn histogram_sq_matches_plain_bits() {
+        fn plain(q: &[f64], w: &[f64], edges: &[f64], h: &mut [f64]) {
+            let rmax = q.iter().fold(0.0f64, |a, &x| a.max(x)).sqrt();
+            for (&x, &wi) in q.iter().zip(w) {
+                let r = x.sqrt();
+                let x = if rmax > 0.0 { r / rmax } else { r };
+                if (0.0..=1.0).contains(&x) {
+                    h[bin_in(x, edges)] += wi;
+                }
+            }
+        }
+        let bits = |h: &[f64]| h.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        let mut seed = 0x2545f4914f6cdd1du64;
+        let mut rnd = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for bins in 1..=17usize {
+            let edges = bin_edges(bins);
+            for case in 0..12 {
+                let n = [0, 1, 2, 7, 8, 9, 33, 100, 5, 64, 1, 40][case];
+                let mut q: Vec<f64> = (0..n).map(|_| rnd() * 4.0).collect();
+                let mut w: Vec<f64> = (0..n).map(|_| rnd()).collect();
+                match case {
+                    4 => q.fill(2.5), // all equal: the last bin
+                    5 => q.iter_mut().step_by(3).for_each(|x| *x = f64::NAN),
+                    6 => {
+                        w[0] = f64::NAN;
+                        w[5] = f64::INFINITY;
+                        w[9] = -0.0;
+                    }
+                    7 => q.fill(0.0), // rmax = 0
+                    9 => q.iter_mut().for_each(|x| *x = (*x * 3.0).floor()), // on the edges
+                    11 => w.fill(1.0),
+                    _ => {}
+                }
+                for h0 in [0.0, -0.0, 1.5] {
+                    let mut want = vec![h0; bins];
+                    want[0] = 0.0;
+                    let mut got = want.clone();
+                    plain(&q, &w, &edges, &mut want);
+                    histogram_sq(
+                        &q,
+                        &w,
+                        &edges,
+                        &mut vec![0.0; bins + 1],
+                        &mut vec![0; n],
+                        &mut got,
+                    );
+                    assert_eq!(bits(&got), bits(&want), "bins {bins} case {case} h0 {h0}");
+                }
+            }
+        }
+    }
+
     /// [`sq_threshold`] is the least double whose rounded square root reaches t.
     #[test]
     fn sq_threshold_is_least() {
@@ -1123,6 +1307,27 @@ mod tests {
             let q = sq_threshold(t);
             assert!(q.sqrt() >= t, "{t}");
             assert!(q == 0.0 || next_down(q).sqrt() < t, "{t}");
+        }
+    }
+
+    /// [`level_indices`] (AVX2 when present) is [`level_index`] per distance: on the levels,
+    /// next to them, NaN, ±∞, −0.0, for row lengths around multiples of 8 and up to 254 levels.
+    #[test]
+    fn level_indices_match_level_index() {
+        for nl in [1usize, 2, 10, 33, 254] {
+            let t: Vec<f64> = (1..=nl).map(|j| j as f64 * 0.37).collect();
+            let mut d: Vec<f64> = Vec::new();
+            for &x in &t {
+                d.extend([next_down(x), x, next_up(x)]);
+            }
+            d.extend([f64::NAN, f64::INFINITY, f64::NEG_INFINITY, -0.0, 0.0, 1e300]);
+            for n in [0, 1, 7, 8, 9, 16, 17, d.len()] {
+                let d = &d[d.len() - n.min(d.len())..];
+                let mut l = vec![7u8; d.len()];
+                level_indices(d, &t, &mut l);
+                let want: Vec<u8> = d.iter().map(|&x| level_index(x, &t)).collect();
+                assert_eq!(l, want, "{nl} levels, {n} distances");
+            }
         }
     }
 
