@@ -749,54 +749,15 @@ unsafe fn histogram_sq_avx2(q: &[f64], w: &[f64], edges: &[f64], rmax: f64, h: &
     e[..bins - 1].copy_from_slice(&edges[1..bins]);
     let mut thr = [0.0f64; 16];
     let rv = _mm256_set1_pd(rmax);
-    let zero = _mm256_setzero_pd();
-    let one = _mm256_set1_epi64x(1);
-    // x ↦ the next double up / down (x ≥ +0 / x > 0: the bits ± 1)
-    let up = |x: __m256d| _mm256_castsi256_pd(_mm256_add_epi64(_mm256_castpd_si256(x), one));
-    let down = |x: __m256d| _mm256_castsi256_pd(_mm256_sub_epi64(_mm256_castpd_si256(x), one));
     for j in 0..4 {
         // SAFETY: 4j + 4 ≤ 16
         let ev = unsafe { _mm256_loadu_pd(e.as_ptr().add(4 * j)) };
-        // bin_threshold: the least c ≥ 0 with fl(c / rmax) ≥ e (c = e·rmax > 0 or +0)
-        let mut c = _mm256_mul_pd(ev, rv);
-        loop {
-            let m = _mm256_cmp_pd::<_CMP_LT_OQ>(_mm256_div_pd(c, rv), ev);
-            if _mm256_movemask_pd(m) == 0 {
-                break;
-            }
-            c = _mm256_blendv_pd(c, up(c), m);
-        }
-        loop {
-            let dn = down(c);
-            let m = _mm256_and_pd(
-                _mm256_cmp_pd::<_CMP_GT_OQ>(c, zero),
-                _mm256_cmp_pd::<_CMP_GE_OQ>(_mm256_div_pd(dn, rv), ev),
-            );
-            if _mm256_movemask_pd(m) == 0 {
-                break;
-            }
-            c = _mm256_blendv_pd(c, dn, m);
-        }
-        // sq_threshold: the least x ≥ 0 with fl(√x) ≥ c (x = c·c ≥ +0, c ≤ rmax)
-        let mut x = _mm256_mul_pd(c, c);
-        loop {
-            let m = _mm256_cmp_pd::<_CMP_LT_OQ>(_mm256_sqrt_pd(x), c);
-            if _mm256_movemask_pd(m) == 0 {
-                break;
-            }
-            x = _mm256_blendv_pd(x, up(x), m);
-        }
-        loop {
-            let dn = down(x);
-            let m = _mm256_and_pd(
-                _mm256_cmp_pd::<_CMP_GT_OQ>(x, zero),
-                _mm256_cmp_pd::<_CMP_GE_OQ>(_mm256_sqrt_pd(dn), c),
-            );
-            if _mm256_movemask_pd(m) == 0 {
-                break;
-            }
-            x = _mm256_blendv_pd(x, dn, m);
-        }
+        // bin_threshold: the least c ≥ 0 with fl(c / rmax) ≥ e (from c = e·rmax > 0 or +0)
+        // SAFETY: the CPU has AVX2
+        let c = unsafe { least_reaching(_mm256_mul_pd(ev, rv), ev, |c| _mm256_div_pd(c, rv)) };
+        // sq_threshold: the least x ≥ 0 with fl(√x) ≥ c (from x = c·c ≥ +0, c ≤ rmax)
+        // SAFETY: the CPU has AVX2
+        let x = unsafe { least_reaching(_mm256_mul_pd(c, c), c, |x| _mm256_sqrt_pd(x)) };
         // SAFETY: 4j + 4 ≤ 16
         unsafe { _mm256_storeu_pd(thr.as_mut_ptr().add(4 * j), x) };
     }
@@ -838,6 +799,49 @@ unsafe fn histogram_sq_avx2(q: &[f64], w: &[f64], edges: &[f64], rmax: f64, h: &
         st(&mut acc, 3, a3);
     }
     h.copy_from_slice(&acc[..bins]);
+}
+
+/// Per lane, the least double `x ≥ 0` with `f(x) ≥ target`, for an `f` monotone on x ≥ 0,
+/// starting from a finite `x ≥ +0` near it: up one double while `f(x) < target`, then down one
+/// while `x > 0` and `f(next down) ≥ target` — the four-lane form of the loops of
+/// [`bin_threshold`] (f = ·/rmax) and [`sq_threshold`] (f = √·), so each lane finds their
+/// value.
+///
+/// # Safety
+/// The CPU has AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+unsafe fn least_reaching(
+    mut x: std::arch::x86_64::__m256d,
+    target: std::arch::x86_64::__m256d,
+    f: impl Fn(std::arch::x86_64::__m256d) -> std::arch::x86_64::__m256d,
+) -> std::arch::x86_64::__m256d {
+    use std::arch::x86_64::*;
+    let zero = _mm256_setzero_pd();
+    let one = _mm256_set1_epi64x(1);
+    // the next double up / down (x ≥ +0 / x > 0: the bits ± 1)
+    let up = |x: __m256d| _mm256_castsi256_pd(_mm256_add_epi64(_mm256_castpd_si256(x), one));
+    let down = |x: __m256d| _mm256_castsi256_pd(_mm256_sub_epi64(_mm256_castpd_si256(x), one));
+    loop {
+        let m = _mm256_cmp_pd::<_CMP_LT_OQ>(f(x), target);
+        if _mm256_movemask_pd(m) == 0 {
+            break;
+        }
+        x = _mm256_blendv_pd(x, up(x), m);
+    }
+    loop {
+        let dn = down(x);
+        let m = _mm256_and_pd(
+            _mm256_cmp_pd::<_CMP_GT_OQ>(x, zero),
+            _mm256_cmp_pd::<_CMP_GE_OQ>(f(dn), target),
+        );
+        if _mm256_movemask_pd(m) == 0 {
+            break;
+        }
+        x = _mm256_blendv_pd(x, dn, m);
+    }
+    x
 }
 
 /// The least double `q ≥ 0` with `fl(√q) ≥ t`, for a finite `t ≥ 0` at most `fl(√f64::MAX)`:
