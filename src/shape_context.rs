@@ -1181,18 +1181,22 @@ mod tests {
         }
     }
 
+    /// A xorshift64 stream of uniform doubles in [0, 1) from `seed` (≠ 0).
+    fn uniform01(mut seed: u64) -> impl FnMut() -> f64 {
+        move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        }
+    }
+
     /// The root- and division-free binning of [`histogram_sq`] against numpy's formula
     /// `bin_in(√q / rmax)`, on random squared distances and on those at and next to every
     /// bin threshold (in squared-distance space).
     #[test]
     fn histogram_thresholds_match_division() {
-        let mut seed = 0x9e3779b97f4a7c15u64;
-        let mut rnd = || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            (seed >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut rnd = uniform01(0x9e3779b97f4a7c15u64);
         for bins in [1usize, 2, 3, 7, 15, 16, 40] {
             let edges = bin_edges(bins);
             let mut thr = vec![0.0; bins + 1];
@@ -1257,13 +1261,7 @@ mod tests {
             }
         }
         let bits = |h: &[f64]| h.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
-        let mut seed = 0x2545f4914f6cdd1du64;
-        let mut rnd = || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            (seed >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut rnd = uniform01(0x2545f4914f6cdd1du64);
         for bins in 1..=17usize {
             let edges = bin_edges(bins);
             for case in 0..12 {
