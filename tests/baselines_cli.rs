@@ -1,6 +1,8 @@
 //! `meshsal saliency --method lee2005|song2014`: the outputs of the default method named after
 //! the method, the same values as the library, and clear usage errors.
 
+mod common;
+use common::TmpDir;
 use meshsal::Progress;
 use meshsal::baselines::{Lee2005Params, Song2014Params, lee2005_mesh, song2014};
 use meshsal::io::npy::read_npy;
@@ -9,14 +11,8 @@ use meshsal::mesh::generate::{Bump, bumpy_sphere};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!(
-        "meshsal-baselines-cli-{}-{name}",
-        std::process::id()
-    ));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+fn tmp(name: &str) -> TmpDir {
+    TmpDir::new(&format!("baselines-cli-{name}"))
 }
 
 fn mesh() -> meshsal::TriMesh {
@@ -114,7 +110,6 @@ fn check_outputs(method: &str, expected: &[f64]) {
         serde_json::from_str(&std::fs::read_to_string(out.join("timings.json")).unwrap()).unwrap();
     assert_eq!(t["method"], method);
     assert_eq!(t["n"], n_in);
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
@@ -162,5 +157,4 @@ fn bad_method_and_lowrank_only_flags_are_usage_errors() {
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("--features"), "{err}");
     assert!(!o.exists(), "output written on a usage error");
-    let _ = std::fs::remove_dir_all(&dir);
 }

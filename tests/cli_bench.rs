@@ -1,16 +1,14 @@
 //! `meshsal bench` run as a program on a small generated mesh: the files, their columns, the
 //! per-run child records, and the error without meshes and without the shared folder.
 
+mod common;
+use common::TmpDir;
 use meshsal::io::ply::write_ply;
 use meshsal::mesh::generate::icosphere;
-use std::path::PathBuf;
 use std::process::Command;
 
-fn tmp_dir(test: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("meshsal-bench-{test}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+fn tmp_dir(test: &str) -> TmpDir {
+    TmpDir::new(&format!("bench-{test}"))
 }
 
 #[test]
@@ -107,7 +105,6 @@ fn bench_writes_table_and_json() {
             >= runs[0]["target_pairs_computed"].as_u64().unwrap()
     );
     assert_eq!(j["paper"].as_array().unwrap().len(), 2);
-    let _ = std::fs::remove_dir_all(&d);
 }
 
 #[test]
@@ -123,7 +120,6 @@ fn bench_without_meshes_or_shared_folder_is_a_usage_error() {
     assert_eq!(out.status.code(), Some(2), "stderr: {stderr}");
     assert!(stderr.contains("shared data folder"), "{stderr}");
     assert!(!d.join("out").exists());
-    let _ = std::fs::remove_dir_all(&d);
 }
 
 #[test]
@@ -141,5 +137,4 @@ fn bench_reports_a_bad_mesh_with_its_exit_code() {
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(3), "stderr: {stderr}");
     assert!(stderr.contains("broken.off"), "{stderr}");
-    let _ = std::fs::remove_dir_all(&d);
 }

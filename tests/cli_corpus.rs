@@ -3,19 +3,18 @@
 //! (exit code 101) nor dies by a signal; every exit code is one of 0, 3, 4, 5, and a refused
 //! file gets exactly one `error:` line naming it.
 
+mod common;
+use common::TmpDir;
 use meshsal::saliency::MIN_COMPONENT_VERTICES;
 use meshsal::testdata::corpus::{bad_inputs, handled_inputs, obj_text, off_text, sphere};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::Command;
 
-fn tmp_dir(test: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("meshsal-{test}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+fn tmp_dir(test: &str) -> TmpDir {
+    TmpDir::new(test)
 }
 
 struct Outcome {

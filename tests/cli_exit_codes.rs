@@ -1,14 +1,13 @@
 //! Exit codes of the command line (issue 6 item 1): usage 2, input 3, resource 5, output 1,
 //! each with one `error:` line on stderr; `--help` lists every code.
 
-use std::path::{Path, PathBuf};
+mod common;
+use common::TmpDir;
+use std::path::Path;
 use std::process::Command;
 
-fn tmp_dir(test: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("meshsal-{test}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+fn tmp_dir(test: &str) -> TmpDir {
+    TmpDir::new(test)
 }
 
 /// Runs meshsal with `args` in `dir`; returns (code, stdout, stderr).

@@ -1,5 +1,7 @@
 //! `meshsal segment` and `meshsal eval-seg` end to end on a small benchmark model.
 
+mod common;
+use common::TmpDir;
 use meshsal::testdata::shared_or_skip;
 use std::path::PathBuf;
 use std::process::Command;
@@ -8,10 +10,8 @@ fn meshsal() -> Command {
     Command::new(env!("CARGO_BIN_EXE_meshsal"))
 }
 
-fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("meshsal-cliseg-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    d
+fn tmp(name: &str) -> TmpDir {
+    TmpDir::new(&format!("cliseg-{name}"))
 }
 
 #[test]
@@ -80,7 +80,6 @@ fn segment_then_score_one_model() {
         let x = x.as_f64().unwrap();
         assert!((0.0..=1.0).contains(&x), "{x}");
     }
-    let _ = std::fs::remove_dir_all(&out);
 }
 
 #[test]
@@ -113,7 +112,6 @@ fn bad_input_exit_codes() {
         Some(2)
     );
     let bad = tmp("bad");
-    std::fs::create_dir_all(&bad).unwrap();
     let f = bad.join("x.seg");
     std::fs::write(&f, "0\n1\n").unwrap();
     assert_eq!(
@@ -128,7 +126,6 @@ fn bad_input_exit_codes() {
         Some(3),
         "label count mismatch"
     );
-    let _ = std::fs::remove_dir_all(&bad);
 }
 
 #[test]
@@ -169,7 +166,6 @@ fn guided_segment_reads_the_saliency_contract() {
         .output()
         .unwrap();
     assert_eq!(st.status.code(), Some(3));
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 /// Without `--saliency DIR`, `segment`, `smooth` and `eval-seg` compute the saliency with the
@@ -264,5 +260,4 @@ fn computed_saliency_equals_the_saliency_folder() {
     };
     assert_eq!(table(&first), table(&second));
     assert!(first.contains("| saliency-kmeans |"), "{first}");
-    let _ = std::fs::remove_dir_all(&dir);
 }

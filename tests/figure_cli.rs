@@ -2,16 +2,16 @@
 //! the expected grid of panels (found in the picture itself), the panels differ (the methods
 //! from each other; the ends of a rank sweep), and bad options are usage errors.
 
+mod common;
+use common::TmpDir;
 use meshsal::baselines::Method;
 use meshsal::mesh::generate::{bumpy_sphere, demo_bumps, icosphere};
 use meshsal::render::image::Image;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("meshsal-figure-cli-{}-{name}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
-    d
+fn tmp(name: &str) -> TmpDir {
+    TmpDir::new(&format!("figure-cli-{name}"))
 }
 
 fn write_obj(path: &Path, m: &meshsal::TriMesh) {

@@ -4,17 +4,16 @@
 //! The flag is process-wide, so this file holds every in-process test that sets it (one test,
 //! run in order); the other tests start the `meshsal` binary and signal it.
 
+mod common;
+use common::TmpDir;
 use meshsal::cancel;
 use meshsal::io::atomic::write_atomic;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
-fn tmp_dir(test: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("meshsal-{test}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+fn tmp_dir(test: &str) -> TmpDir {
+    TmpDir::new(test)
 }
 
 /// Files in `dir` (names), sorted.

@@ -3,6 +3,7 @@
 //! an expected handled result. Plus a mutation run: thousands of corrupted versions of valid
 //! files in every format, none of which may panic.
 
+mod common;
 mod io_common;
 
 use io_common::{off_text, put, sphere, tmp_dir};

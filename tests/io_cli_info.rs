@@ -1,5 +1,6 @@
 //! `meshsal info` run as a program: a generated mesh, a bad file, and the shared bunny.
 
+mod common;
 mod io_common;
 
 use io_common::{doubled, obj_text, off_text, put, sphere, tmp_dir};

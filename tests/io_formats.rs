@@ -1,6 +1,7 @@
 //! Format coverage: files generated here in every supported variant are read back and
 //! compared with the mesh that generated them.
 
+mod common;
 mod io_common;
 
 use io_common::{put, sphere, tmp_dir};

@@ -1,6 +1,8 @@
 //! `meshsal render`: a plain and a scalar render are written with the expected size and colors;
 //! bad scalar files and bad options give clear errors with the documented exit codes.
 
+mod common;
+use common::TmpDir;
 use meshsal::io::csv::write_csv;
 use meshsal::io::npy::{write_npy_1d, write_npy_2d};
 use meshsal::mesh::generate::icosphere;
@@ -8,10 +10,8 @@ use meshsal::render::image::Image;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("meshsal-render-cli-{}-{name}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
-    d
+fn tmp(name: &str) -> TmpDir {
+    TmpDir::new(&format!("render-cli-{name}"))
 }
 
 /// An OBJ icosphere with one duplicated vertex (so input and clean vertex counts differ).
@@ -127,7 +127,6 @@ fn renders_plain_and_scalar_pictures() {
     // The same values from three sources (the colorbar title is "h" for each): the same picture.
     assert!(images[0] == images[1], "1-D and n×1 .npy differ");
     assert!(images[0] == images[2], ".npy and .csv column differ");
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
@@ -190,5 +189,4 @@ fn bad_scalars_and_options_are_clear_errors() {
         assert_eq!(code, 2, "{bad:?}: {err}");
     }
     assert!(!out.exists(), "no output on error");
-    let _ = std::fs::remove_dir_all(&dir);
 }

@@ -2,18 +2,17 @@
 //! rejected, where a result still means something, each with what it prints and the values it
 //! gives compared with the plain mesh's run.
 
+mod common;
+use common::TmpDir;
 use meshsal::TriMesh;
 use meshsal::io::npy::read_npy;
 use meshsal::mesh::generate::{Bump, bumpy_sphere, demo_bumps};
 use meshsal::testdata::corpus::obj_text;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::Command;
 
-fn tmp_dir(test: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("meshsal-{test}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+fn tmp_dir(test: &str) -> TmpDir {
+    TmpDir::new(test)
 }
 
 /// Local and global saliency per input vertex, and stderr, of `meshsal saliency` on `mesh`

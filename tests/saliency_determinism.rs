@@ -4,18 +4,17 @@
 //! source blocks; the rank estimate, GoDec and the spectrum's products reduce over chunks fixed
 //! by the shape; Dmax is an exact maximum). Also: the GoDec stopping flags.
 
+mod common;
+use common::TmpDir;
 use meshsal::io::npy::read_npy;
 use meshsal::mesh::generate::{bumpy_sphere, demo_bumps};
 use meshsal::testdata::corpus::obj_text;
 use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::Command;
 
-fn tmp_dir(test: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("meshsal-{test}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+fn tmp_dir(test: &str) -> TmpDir {
+    TmpDir::new(test)
 }
 
 fn saliency(mesh: &Path, out: &Path, threads: &str) {

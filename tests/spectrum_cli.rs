@@ -1,18 +1,17 @@
 //! `meshsal spectrum` run as a program: outputs per input vertex (welded duplicates,
 //! unreferenced vertices), several components, the shared bumpy sphere, exit codes.
 
+mod common;
+use common::TmpDir;
 use meshsal::io::npy::read_npy;
 use meshsal::io::read_mesh;
 use meshsal::mesh::generate::icosphere;
 use meshsal::testdata::{shared_mesh, shared_or_skip};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::Command;
 
-fn tmp_dir(test: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("meshsal-spectrum-{test}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+fn tmp_dir(test: &str) -> TmpDir {
+    TmpDir::new(&format!("spectrum-{test}"))
 }
 
 fn run(args: &[&str]) -> (i32, String) {

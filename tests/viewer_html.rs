@@ -5,6 +5,8 @@
 //! Needs `chromium` (Debian's package; `.ci/run` installs it). Without it the test prints a SKIP
 //! notice and returns — except in CI (`CI=true`), where a missing browser is a failure.
 
+mod common;
+use common::TmpDir;
 use meshsal::mesh::generate::demo;
 use meshsal::render::html::{ViewerOptions, viewer_html, write_viewer};
 use meshsal::render::image::Image;
@@ -136,8 +138,7 @@ fn viewer_shows_the_mesh_and_switches_fields_in_chromium() {
         eprintln!("SKIP viewer_shows_the_mesh_and_switches_fields_in_chromium: chromium not found");
         return;
     };
-    let dir = std::env::temp_dir().join(format!("meshsal-viewer-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = TmpDir::new("viewer");
     let mesh = demo();
     // Two fields that color the mesh differently: height (y) and the x coordinate.
     let y: Vec<f64> = mesh.vertices.iter().map(|p| p[1]).collect();
@@ -220,5 +221,4 @@ fn viewer_shows_the_mesh_and_switches_fields_in_chromium() {
         );
         eprintln!("{renderer}: colored {ca:.3}/{cb:.3}, changed by the switch {changed:.3}");
     }
-    let _ = std::fs::remove_dir_all(&dir);
 }

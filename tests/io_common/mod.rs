@@ -4,12 +4,9 @@
 use meshsal::TriMesh;
 use std::path::{Path, PathBuf};
 
-/// A fresh temporary folder for one test (removed and recreated).
-pub fn tmp_dir(test: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("meshsal-{test}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+/// A fresh temporary folder for one test ([`super::common::TmpDir`]: removed when dropped).
+pub fn tmp_dir(test: &str) -> super::common::TmpDir {
+    super::common::TmpDir::new(test)
 }
 
 /// Writes `bytes` to `dir/name` and returns the path.
