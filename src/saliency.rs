@@ -192,24 +192,27 @@ impl CostEstimate {
 }
 
 /// The cost model behind [`estimate_cost`], fitted exactly through two measurements of
-/// `meshsal saliency --threads 2` (m = 200) on the 2-vCPU reference machine, release build, CPU
-/// seconds (user + system) and peak RSS from `/usr/bin/time -v`: dinosaur (14,000 vertices)
-/// 13.5 CPU-s, 228 MiB; armadillo (43,243) 53.6 CPU-s, 599 MiB (README, "Large meshes").
-/// CPU seconds = `CPU_N2`·n²·(½ + ½·m/200) + `CPU_N`·n (the O(n²) stream's distance GEMM
-/// scales with m, its contour kernel does not); peak bytes = `MEM_BASE` + n·(`MEM_N` + 16·m)
-/// (Φ and the biharmonic embedding hold n·m values each; the rest is the 322 features per
-/// vertex, the feature matrix, its subspace copies and GoDec's iterates).
-const CPU_N2: f64 = 9.40e-9;
-const CPU_N: f64 = 8.33e-4;
-const MEM_BASE: f64 = 53.0e6;
-const MEM_N: f64 = 10_092.0;
-/// Speed-up of each thread after the first (the stream is memory-latency bound: 1.4–1.8× on
-/// two threads that own whole source blocks, DESIGN.md §3).
-const THREAD_GAIN: f64 = 0.6;
+/// `meshsal --threads 2 bench` (m = 200, release build; the child's CPU seconds, user + system,
+/// and its peak RSS) on the 2-vCPU Zen 3 machine, quiet, main 91fe349 (README, "Large
+/// meshes"): armadillo (43,243 vertices) 29.47 CPU-s, 615 MiB; armadillo-loop1-173k (172,966)
+/// 226.16 CPU-s, 2098 MiB. CPU seconds = `CPU_N2`·n²·(½ + ½·m/200) + `CPU_N`·n (the O(n²)
+/// stream's distance GEMM scales with m, its contour kernel does not); peak bytes =
+/// `MEM_BASE` + n·(`MEM_N` + 16·m) (Φ and the biharmonic embedding hold n·m values each; the
+/// rest is the 322 features per vertex, the feature matrix, its subspace copies, k-means'
+/// ordered copies and GoDec's iterates, with the two subspaces side by side).
+const CPU_N2: f64 = 4.826e-9;
+const CPU_N: f64 = 4.728e-4;
+const MEM_BASE: f64 = 126.5e6;
+const MEM_N: f64 = 8_787.4;
+/// Speed-up of each thread after the first: measured CPU / wall of the runs above and of
+/// igea-134k 1.81–1.89 on two threads (the stream's threads own whole source blocks, and Loc
+/// and Glo run side by side); 0.8 keeps the wall estimate on the safe side.
+const THREAD_GAIN: f64 = 0.8;
 
 /// Estimated time and memory of [`saliency`] on one component of `n` vertices with `m`
-/// eigenpairs and `threads` threads (a simple model fitted through two meshes; on a 134k scan it
-/// overestimated the time 1.6× and the memory by 8%; detail-rich meshes take longer).
+/// eigenpairs and `threads` threads (a simple model fitted through two meshes; on the smooth
+/// igea-134k scan, whose prune skips 91% of the distances, it overestimates the CPU time 1.7×
+/// and underestimates the memory by 4%; meshes with much fine detail take longer).
 pub fn estimate_cost(n: usize, m: usize, threads: usize) -> CostEstimate {
     let (nf, mf) = (n as f64, m as f64);
     let cpu = CPU_N2 * nf * nf * (0.5 + 0.5 * mf / 200.0) + CPU_N * nf;
@@ -782,11 +785,11 @@ pub fn saliency_mesh(mesh: &TriMesh, params: &Params, progress: &Progress) -> Re
 mod tests {
     use super::*;
 
-    /// The model goes through its two measurements (dinosaur, armadillo: CPU seconds and peak
-    /// RSS with m = 200) and grows quadratically in time, linearly in memory.
+    /// The model goes through its two measurements (armadillo, armadillo-loop1-173k: CPU
+    /// seconds and peak RSS with m = 200) and grows quadratically in time, linearly in memory.
     #[test]
     fn cost_model_reproduces_its_measurements() {
-        for (n, cpu, mib) in [(14_000, 13.50, 228.0), (43_243, 53.59, 598.7)] {
+        for (n, cpu, mib) in [(43_243, 29.47, 615.0), (172_966, 226.16, 2098.0)] {
             let e = estimate_cost(n, 200, 1);
             assert!((e.cpu_seconds / cpu - 1.0).abs() < 0.01, "{n}: {e:?}");
             assert!(
@@ -805,7 +808,7 @@ mod tests {
         assert!(estimate_cost(100_000, 200, 2).wall_seconds <= a.wall_seconds);
         let big = estimate_cost(2_000_000, 200, 1);
         assert!(
-            big.cpu_seconds > 3600.0 * 8.0 && big.peak_bytes > 20e9,
+            big.cpu_seconds > 3600.0 * 5.0 && big.peak_bytes > 20e9,
             "{big:?}"
         );
         assert!(big.describe().contains(" h (") && big.describe().contains("GB"));
