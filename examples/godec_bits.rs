@@ -12,6 +12,8 @@
 //! of every output bit (the factors L = left·right, the entries of S, the rmse sequence, the
 //! iteration count and the stop reason), the iterations and the time per iteration; the
 //! 1- and 2-thread hashes must be equal, and equal to those of the code before a change.
+mod common;
+
 use meshsal::Progress;
 use meshsal::io::npy::{read_npy, read_npy_matrix, write_npy_1d, write_npy_2d};
 use meshsal::io::read_clean_mesh;
@@ -67,8 +69,8 @@ fn hash(res: &GodecResult) -> u64 {
 
 /// The scaled subspace matrix and its automatic rank, from the cache or computed.
 fn subspaces(mesh_path: &Path, cache: &Path, params: &Params) -> Vec<(Subspace, Mat<f64>, usize)> {
-    let stem = mesh_path.file_stem().unwrap().to_string_lossy().to_string();
-    let file = |sub: Subspace, what: &str| cache.join(format!("{stem}_{}_{what}.npy", sub.name()));
+    let stem = common::mesh_stem(mesh_path);
+    let file = |sub: Subspace, what: &str| common::cache_file(cache, &stem, sub.name(), what);
     let subs = [Subspace::Local, Subspace::Global];
     if subs.iter().all(|&s| file(s, "x").exists()) {
         return subs

@@ -6,6 +6,8 @@
 //! (rank estimate, GoDec, Eq. 7/8 of each subspace on two threads) one after the other, then
 //! side by side (`rayon::join`, as `saliency::saliency` runs them); both must give the same
 //! bits. Prints each pair, the medians and how many pairs the side-by-side run won.
+mod common;
+
 use meshsal::io::npy::read_npy_matrix;
 use meshsal::linalg::{Mat, Par};
 use meshsal::lowrank::godec::godec;
@@ -31,11 +33,7 @@ fn decompose(x: &Mat<f64>, params: &Params, par: Par) -> Vec<f64> {
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
-    let stem = Path::new(&args[1])
-        .file_stem()
-        .unwrap()
-        .to_string_lossy()
-        .to_string();
+    let stem = common::mesh_stem(Path::new(&args[1]));
     let cache = Path::new(&args[2]);
     let pairs: usize = args.get(3).map_or(5, |s| s.parse().unwrap());
     rayon::ThreadPoolBuilder::new()
@@ -44,7 +42,7 @@ fn main() {
         .unwrap();
     let params = Params::default();
     let par = Par::rayon(2);
-    let load = |sub: &str| read_npy_matrix(&cache.join(format!("{stem}_{sub}_x.npy"))).unwrap();
+    let load = |sub: &str| read_npy_matrix(&common::cache_file(cache, &stem, sub, "x")).unwrap();
     let (xl, xg) = (load("local"), load("global"));
     let bits =
         |a: &[f64], b: &[f64]| -> Vec<u64> { a.iter().chain(b).map(|v| v.to_bits()).collect() };

@@ -3,6 +3,8 @@
 //! [runs] [threads]`. CACHE_DIR must hold `godec_bits`' `.npy` files for MESH (run that first).
 //! Prints per subspace a hash of the k-means output bits (centres, labels, inertia, iterations)
 //! and the rank, and the median time of `estimate_rank` and of the k-means alone.
+mod common;
+
 use meshsal::io::npy::read_npy_matrix;
 use meshsal::lowrank::kmeans::{KMeansParams, kmeans};
 use meshsal::lowrank::rank::{RankParams, estimate_rank};
@@ -13,18 +15,14 @@ use std::time::Instant;
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
-    let stem = Path::new(&args[1])
-        .file_stem()
-        .unwrap()
-        .to_string_lossy()
-        .to_string();
+    let stem = common::mesh_stem(Path::new(&args[1]));
     let cache = Path::new(&args[2]);
     let runs: usize = args.get(3).map_or(3, |s| s.parse().unwrap());
     let threads: usize = args.get(4).map_or(2, |s| s.parse().unwrap());
     let par = meshsal::linalg::par_for_threads(threads);
     let params = Params::default();
     for sub in ["local", "global"] {
-        let x = read_npy_matrix(&cache.join(format!("{stem}_{sub}_x.npy"))).unwrap();
+        let x = read_npy_matrix(&common::cache_file(cache, &stem, sub, "x")).unwrap();
         let rp = RankParams {
             seed: params.seed,
             ..params.rank.clone()
