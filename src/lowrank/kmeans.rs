@@ -1381,8 +1381,8 @@ mod tests {
     }
 
     /// `candidate_distances` of any increasing selection gives the bits of the same entries of
-    /// `distances`, on the points and on them in reverse column order, for point counts whose last block of
-    /// `distances` is short (faer's small-matrix kernel there) or long.
+    /// `distances`, on the points and on them in reverse column order, for point counts whose
+    /// last block of `distances` is short (faer's small-matrix kernel there) or long.
     #[test]
     fn candidate_distances_are_the_entries_of_distances() {
         for &(d, n, t) in &[
