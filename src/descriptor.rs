@@ -114,6 +114,9 @@ pub struct StreamStats {
     pub dist_seconds: f64,
     /// Thread-seconds spent on the contour kernel — Table 1's Cont.
     pub contour_seconds: f64,
+    /// Wall seconds of the preparation before the first block (tiles, bounds, faces by group;
+    /// with the exact Dmax beside them for [`features_exact_dmax`]).
+    pub prepare_seconds: f64,
 }
 
 impl StreamStats {
@@ -148,6 +151,7 @@ impl StreamStats {
     fn add(&mut self, o: &StreamStats) {
         self.dist_seconds += o.dist_seconds;
         self.contour_seconds += o.contour_seconds;
+        self.prepare_seconds += o.prepare_seconds;
         self.tile_pairs += o.tile_pairs;
         self.tile_pairs_computed += o.tile_pairs_computed;
         self.target_pairs += o.target_pairs;
@@ -190,7 +194,23 @@ pub fn features(
     progress: &Progress,
 ) -> Result<Features> {
     let all: Vec<usize> = (0..emb.n()).collect();
-    stream(levels, emb, dmax, &all, params, opts, progress)
+    stream(levels, emb, Some(dmax), &all, params, opts, progress)
+}
+
+/// [`features`] with the exact Dmax ([`Embedding::dmax`]) computed by the stream itself,
+/// beside the part of its preparation that does not depend on Dmax (tiles, bounds, faces by
+/// group — a tenth of a second at 14k vertices, half a second at 43k, otherwise spent after
+/// Dmax). The result is bit for bit that of `features(levels, emb, emb.dmax(par), …)`, with
+/// `Features::dmax` holding the Dmax; `opts.threads` also runs Dmax.
+pub fn features_exact_dmax(
+    levels: &TwoLevel<'_>,
+    emb: &Embedding,
+    params: &ShapeContextParams,
+    opts: &StreamOptions,
+    progress: &Progress,
+) -> Result<Features> {
+    let all: Vec<usize> = (0..emb.n()).collect();
+    stream(levels, emb, None, &all, params, opts, progress)
 }
 
 /// f^h and f^l of the given source vertices only (rows in the order given), by the same
@@ -210,7 +230,7 @@ pub fn features_for(
             emb.n()
         )));
     }
-    stream(levels, emb, dmax, sources, params, opts, progress)
+    stream(levels, emb, Some(dmax), sources, params, opts, progress)
 }
 
 /// The static, per-mesh part of the stream (reordered data, tiles, faces by tile, bounds).
@@ -244,7 +264,14 @@ struct Prepared {
     cut: f64,
 }
 
-fn check_inputs(lv: &TwoLevel<'_>, emb: &Embedding, dmax: f64) -> Result<()> {
+fn check_dmax(dmax: f64) -> Result<()> {
+    if !(dmax.is_finite() && dmax >= 0.0) {
+        return Err(Error::numerical(format!("descriptor: Dmax = {dmax}")));
+    }
+    Ok(())
+}
+
+fn check_inputs(lv: &TwoLevel<'_>, emb: &Embedding) -> Result<()> {
     let n = emb.n();
     let m = lv.mesh;
     if m.n_vertices() != n
@@ -287,19 +314,12 @@ fn check_inputs(lv: &TwoLevel<'_>, emb: &Embedding, dmax: f64) -> Result<()> {
             "descriptor: a mean curvature value is not finite",
         ));
     }
-    if !(dmax.is_finite() && dmax >= 0.0) {
-        return Err(Error::numerical(format!("descriptor: Dmax = {dmax}")));
-    }
     Ok(())
 }
 
-fn prepare(
-    lv: &TwoLevel<'_>,
-    emb: &Embedding,
-    dmax: f64,
-    params: &ShapeContextParams,
-    opts: &StreamOptions,
-) -> Prepared {
+/// The part of [`Prepared`] that does not depend on Dmax: everything but `levels` and `cut`
+/// (left empty and 0 for [`Prepared::set_levels`]).
+fn prepare(lv: &TwoLevel<'_>, emb: &Embedding, opts: &StreamOptions, par: Par) -> Prepared {
     let n = emb.n();
     let dim = emb.dim();
     // tiles compact in the embedding, and the target groups compact inside them
@@ -392,20 +412,12 @@ fn prepare(
             fill[a] += 2;
         }
     }
-    let bounds = TileBounds::new(emb, &tiling, opts.prefix, Some((&deg, &adj)));
-    let gbounds = TileBounds::new(
-        emb,
-        &tiling.regrouped(1 << gshift),
-        opts.prefix,
-        Some((&deg, &adj)),
+    let groups = tiling.regrouped(1 << gshift);
+    let (bounds, gbounds) = crate::linalg::join(
+        par,
+        || TileBounds::new(emb, &tiling, opts.prefix, Some((&deg, &adj))),
+        || TileBounds::new(emb, &groups, opts.prefix, Some((&deg, &adj))),
     );
-
-    let levels = params.level_values(dmax);
-    let tk = *levels.last().unwrap();
-    let maxsqn = sqn.iter().fold(0.0f64, |m, &x| m.max(x));
-    // a pair is skipped only if its lower bound exceeds t_k² by more than any rounding of the
-    // GEMM formula (≲ dim·ε·(‖w_s‖² + ‖w_j‖²)) could move a computed D² below t_k²
-    let cut = tk * tk * (1.0 + 1e-6) + 1e-10 * maxsqn;
     Prepared {
         n,
         dim,
@@ -425,8 +437,20 @@ fn prepare(
         tile_nb,
         bounds,
         gbounds,
-        levels,
-        cut,
+        levels: Vec::new(),
+        cut: 0.0,
+    }
+}
+
+impl Prepared {
+    /// The levels t_j = j·Dmax/40 (Eq. 3) and the prune's cut on D² from them.
+    fn set_levels(&mut self, params: &ShapeContextParams, dmax: f64) {
+        self.levels = params.level_values(dmax);
+        let tk = *self.levels.last().unwrap();
+        let maxsqn = self.sqn.iter().fold(0.0f64, |m, &x| m.max(x));
+        // a pair is skipped only if its lower bound exceeds t_k² by more than any rounding of
+        // the GEMM formula (≲ dim·ε·(‖w_s‖² + ‖w_j‖²)) could move a computed D² below t_k²
+        self.cut = tk * tk * (1.0 + 1e-6) + 1e-10 * maxsqn;
     }
 }
 
@@ -456,17 +480,21 @@ struct Block {
     rows: Vec<usize>,
 }
 
+/// `dmax`: the Dmax to use, or `None` to compute the exact one beside the preparation.
 fn stream(
     lv: &TwoLevel<'_>,
     emb: &Embedding,
-    dmax: f64,
+    dmax: Option<f64>,
     sources: &[usize],
     params: &ShapeContextParams,
     opts: &StreamOptions,
     progress: &Progress,
 ) -> Result<Features> {
     params.validate()?;
-    check_inputs(lv, emb, dmax)?;
+    check_inputs(lv, emb)?;
+    if let Some(d) = dmax {
+        check_dmax(d)?;
+    }
     let rh = lv.mesh.extent_radius();
     let rl = TriMesh::new(lv.low.to_vec(), lv.mesh.faces.clone()).extent_radius();
     let dimf = params.dim();
@@ -474,7 +502,12 @@ fn stream(
     let mut high = Mat::<f64>::zeros(k, dimf);
     let mut low = Mat::<f64>::zeros(k, dimf);
     let mut stats = StreamStats::default();
+    let par = crate::linalg::par_for_threads(opts.threads);
     if k == 0 || emb.n() == 0 {
+        let dmax = match dmax {
+            Some(d) => d,
+            None => emb.dmax(par),
+        };
         return Ok(Features {
             vertices: sources.to_vec(),
             high,
@@ -490,7 +523,14 @@ fn stream(
         threads: opts.threads.max(1),
         ..opts.clone()
     };
-    let p = prepare(lv, emb, dmax, params, &opts);
+    let clock = std::time::Instant::now();
+    let (mut p, dmax) = match dmax {
+        Some(d) => (prepare(lv, emb, &opts, par), d),
+        None => crate::linalg::join(par, || prepare(lv, emb, &opts, par), || emb.dmax(par)),
+    };
+    check_dmax(dmax)?;
+    p.set_levels(params, dmax);
+    stats.prepare_seconds = clock.elapsed().as_secs_f64();
     stats.tiles = p.nt;
 
     // blocks: the requested sources grouped by tile, in tile order

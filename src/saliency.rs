@@ -355,12 +355,11 @@ pub fn saliency(mesh: &TriMesh, params: &Params, progress: &Progress) -> Result<
     sp.finish_and_clear();
     times.exp = t.elapsed().as_secs_f64();
 
-    // Dist (embedding + Dmax) …
+    // Dist (the embedding, then the exact Dmax beside the stream's preparation) …
     crate::cancel::check()?;
     let t = Instant::now();
     let emb = Embedding::new(&spec.values, spec.vectors.as_ref())?;
-    let dmax = emb.dmax(par);
-    let t_dmax = t.elapsed().as_secs_f64();
+    let t_emb = t.elapsed().as_secs_f64();
 
     // … and Dist + Cont of the stream (Eq. 2–3).
     let t = Instant::now();
@@ -375,11 +374,15 @@ pub fn saliency(mesh: &TriMesh, params: &Params, progress: &Progress) -> Result<
         threads: params.threads.max(1),
         ..StreamOptions::default()
     };
-    let feats = descriptor::features(&levels, &emb, dmax, &params.shape_context, &opts, progress)?;
-    let t_stream = t.elapsed().as_secs_f64();
+    let feats =
+        descriptor::features_exact_dmax(&levels, &emb, &params.shape_context, &opts, progress)?;
+    let dmax = feats.dmax;
+    // the preparation (with Dmax) counts to Dist, the blocks by their thread-seconds
+    let t_prep = feats.stats.prepare_seconds;
+    let t_blocks = (t.elapsed().as_secs_f64() - t_prep).max(0.0);
     let (dist_share, cont_share) = feats.stats.stage_shares();
-    times.dist = t_dmax + t_stream * dist_share;
-    times.cont = t_stream * cont_share;
+    times.dist = t_emb + t_prep + t_blocks * dist_share;
+    times.cont = t_blocks * cont_share;
     drop(emb);
 
     // The feature matrix (§3.3), its subspaces, scaling.

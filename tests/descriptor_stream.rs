@@ -5,8 +5,8 @@
 
 use meshsal::biharmonic::Embedding;
 use meshsal::descriptor::{
-    Features, Scaling, StreamOptions, TwoLevel, feature_matrix, features, features_for,
-    global_rows, local_rows, subspaces,
+    Features, Scaling, StreamOptions, TwoLevel, feature_matrix, features, features_exact_dmax,
+    features_for, global_rows, local_rows, subspaces,
 };
 use meshsal::linalg::Par;
 use meshsal::mesh::generate::{Bump, bumpy_sphere, icosphere};
@@ -225,6 +225,30 @@ fn prune_and_threads_change_nothing() {
             assert!((fs.high[(r, k)] - base.high[(s, k)]).abs() <= 1e-12);
             assert!((fs.low[(r, k)] - base.low[(s, k)]).abs() <= 1e-12);
         }
+    }
+}
+
+#[test]
+fn dmax_found_by_the_stream_changes_nothing() {
+    // the exact Dmax computed beside the preparation, on 1 and 2 threads, prune on and off:
+    // the same Dmax and features as Dmax computed first and passed in
+    let c = Case::new(bumpy());
+    let base = c.run(&StreamOptions::default());
+    for (prune, threads) in [(true, 1), (true, 2), (false, 2)] {
+        let opts = StreamOptions {
+            prune,
+            threads,
+            ..Default::default()
+        };
+        let params = ShapeContextParams::default();
+        let f = features_exact_dmax(&c.lv(), &c.emb, &params, &opts, &Progress::hidden()).unwrap();
+        assert_eq!(
+            f.dmax.to_bits(),
+            c.dmax.to_bits(),
+            "prune {prune} threads {threads}"
+        );
+        assert!(bits(&f) == bits(&base), "prune {prune} threads {threads}");
+        assert!(f.stats.prepare_seconds > 0.0);
     }
 }
 
