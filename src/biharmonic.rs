@@ -66,13 +66,22 @@ impl Embedding {
         }
         let dim = m - 1;
         let mut rows = vec![0.0; n * dim];
-        for k in 1..m {
-            let col = vectors.col(k);
-            let lam = values[k];
-            for i in 0..n {
-                rows[i * dim + k - 1] = col[i] / lam;
-            }
-        }
+        // the transpose in chunks of rows that stay in cache (a column at a time over all n
+        // rows touched a new cache line per entry)
+        const CHUNK: usize = 128;
+        rows.chunks_mut(CHUNK * dim)
+            .enumerate()
+            .for_each(|(c, out)| {
+                let i0 = c * CHUNK;
+                let len = out.len() / dim;
+                for k in 1..m {
+                    let col = vectors.col(k).subrows(i0, len);
+                    let lam = values[k];
+                    for i in 0..len {
+                        out[i * dim + k - 1] = col[i] / lam;
+                    }
+                }
+            });
         if rows.iter().any(|x| !x.is_finite()) {
             return Err(Error::numerical(
                 "biharmonic embedding: an eigenvector entry is not finite",
