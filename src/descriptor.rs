@@ -622,20 +622,27 @@ fn stream(
     pb.finish_and_clear();
     crate::cancel::check()?;
 
-    // rows back to request order, H·R in column 0
-    let mut r0 = 0;
-    for b in &blocks {
-        for (q, &row) in b.rows.iter().enumerate() {
+    // rows back to request order, H·R in column 0: `at[row]` is the row's place in the
+    // buffers (block order); filled in blocks of rows, so that the written part of each
+    // column and the buffers' rows read stay in cache
+    let mut at = vec![0usize; k];
+    for (q, &row) in blocks.iter().flat_map(|b| &b.rows).enumerate() {
+        at[row] = q;
+    }
+    const B: usize = 32;
+    for i0 in (0..k).step_by(B) {
+        let rows = i0..(i0 + B).min(k);
+        for row in rows.clone() {
             let src = sources[row];
             high[(row, 0)] = lv.curvature_high[src] * rh;
             low[(row, 0)] = lv.curvature_low[src] * rl;
-            let (sh, sl) = (&buf_h[(r0 + q) * per..], &buf_l[(r0 + q) * per..]);
-            for c in 0..per {
-                high[(row, c + 1)] = sh[c];
-                low[(row, c + 1)] = sl[c];
+        }
+        for c in 0..per {
+            for row in rows.clone() {
+                high[(row, c + 1)] = buf_h[at[row] * per + c];
+                low[(row, c + 1)] = buf_l[at[row] * per + c];
             }
         }
-        r0 += b.rows.len();
     }
     Ok(Features {
         vertices: sources.to_vec(),
@@ -1008,14 +1015,39 @@ fn epilogue(
 
 /// The feature matrix X of §3.3: 161 by 2n, column 2i = f^h_i, column 2i+1 = f^l_i (0-based).
 pub fn feature_matrix(f: &Features) -> Mat<f64> {
-    let (n, d) = (f.high.nrows(), f.high.ncols());
-    Mat::from_fn(d, 2 * n, |r, c| {
-        if c % 2 == 0 {
-            f.high[(c / 2, r)]
-        } else {
-            f.low[(c / 2, r)]
+    feature_rows(f, 0..f.high.ncols())
+}
+
+/// Rows `rows` of the feature matrix X ([`feature_matrix`]) without X itself: #rows by 2n,
+/// column 2i = f^h_i[rows], column 2i+1 = f^l_i[rows] (e.g. a subspace, [`local_rows`] /
+/// [`global_rows`]). Panics if `rows` is not inside 0..161 (the features' width).
+pub fn feature_rows(f: &Features, rows: Range<usize>) -> Mat<f64> {
+    let n = f.high.nrows();
+    assert!(rows.end <= f.high.ncols() && f.low.nrows() == n && f.low.ncols() == f.high.ncols());
+    let mut x = Mat::<f64>::zeros(rows.len(), 2 * n);
+    // column by column of X, reading each feature's entry from its column of f^h / f^l: the
+    // lines read for one vertex are those of the next ones (entry by entry in X's order, each
+    // read touched a new cache line)
+    fn col(m: &Mat<f64>, r: usize) -> &[f64] {
+        m.col(r)
+            .try_as_col_major()
+            .expect("a Mat column is contiguous")
+            .as_slice()
+    }
+    let hc: Vec<&[f64]> = rows.clone().map(|r| col(&f.high, r)).collect();
+    let lc: Vec<&[f64]> = rows.clone().map(|r| col(&f.low, r)).collect();
+    for c in 0..2 * n {
+        let src = if c % 2 == 0 { &hc } else { &lc };
+        let out = x
+            .col_mut(c)
+            .try_as_col_major_mut()
+            .expect("a Mat column is contiguous")
+            .as_slice_mut();
+        for (o, s) in out.iter_mut().zip(src) {
+            *o = s[c / 2];
         }
-    })
+    }
+    x
 }
 
 /// Rows of the local subspace: H and contours 1..n_local (default 5: rows 0..81).

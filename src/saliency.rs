@@ -385,8 +385,8 @@ pub fn saliency(mesh: &TriMesh, params: &Params, progress: &Progress) -> Result<
     times.cont = t_blocks * cont_share;
     drop(emb);
 
-    // The feature matrix (§3.3), its subspaces, scaling.
-    let x = descriptor::feature_matrix(&feats);
+    // The feature matrix (§3.3): its two subspaces, each built straight from the features
+    // inside its own stage, then scaled.
     let rows_l = descriptor::local_rows(&params.shape_context, params.local_contours);
     let rows_g = descriptor::global_rows(&params.shape_context, params.local_contours);
     let card = params.card_factor * n;
@@ -397,31 +397,25 @@ pub fn saliency(mesh: &TriMesh, params: &Params, progress: &Progress) -> Result<
     // (the copy of its rows, scaling, rank estimate, GoDec, Eq. 7/8), so with two or more
     // threads Loc + Glo exceeds the wall time they take together (which `total` counts once).
     crate::cancel::check()?;
-    let t = Instant::now();
-    let xl = x.subrows(rows_l.start, rows_l.len()).to_owned();
-    let t_copy_l = t.elapsed().as_secs_f64();
-    let t = Instant::now();
-    let xg = x.subrows(rows_g.start, rows_g.len()).to_owned();
-    let t_copy_g = t.elapsed().as_secs_f64();
-    drop(x);
     // One spinner for both (two indicatif spinners on one terminal would overdraw each other).
     let sp = progress.spinner("low-rank");
-    let sub = |mut xs: Mat<f64>, choice: RankChoice, name: &str| {
+    let sub = |rows: std::ops::Range<usize>, choice: RankChoice, name: &str| {
         let t = Instant::now();
+        let mut xs = descriptor::feature_rows(&feats, rows);
         params.scaling.apply(xs.as_mut());
         let out = decompose(xs.as_ref(), choice, card, params, par, progress, &sp, name);
         (out, t.elapsed().as_secs_f64())
     };
     let ((local_out, t_loc), (global_out, t_glo)) = crate::linalg::join(
         par,
-        || sub(xl, params.rank_local, "local"),
-        || sub(xg, params.rank_global, "global"),
+        || sub(rows_l.clone(), params.rank_local, "local"),
+        || sub(rows_g.clone(), params.rank_global, "global"),
     );
     sp.finish_and_clear();
     let (rank_local, godec_local, local) = local_out?;
     let (rank_global, godec_global, global) = global_out?;
-    times.loc = t_copy_l + t_loc;
-    times.glo = t_copy_g + t_glo;
+    times.loc = t_loc;
+    times.glo = t_glo;
     times.total = t_all.elapsed().as_secs_f64();
 
     let stream = feats.stats.clone();
@@ -555,9 +549,7 @@ pub fn subspace_matrix(
             features.high.ncols()
         )));
     }
-    let x = descriptor::feature_matrix(features);
-    let mut xs = x.subrows(rows.start, rows.len()).to_owned();
-    drop(x);
+    let mut xs = descriptor::feature_rows(features, rows);
     params.scaling.apply(xs.as_mut());
     Ok(xs)
 }

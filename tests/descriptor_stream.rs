@@ -5,8 +5,8 @@
 
 use meshsal::biharmonic::Embedding;
 use meshsal::descriptor::{
-    Features, Scaling, StreamOptions, TwoLevel, feature_matrix, features, features_exact_dmax,
-    features_for, global_rows, local_rows, subspaces,
+    Features, Scaling, StreamOptions, TwoLevel, feature_matrix, feature_rows, features,
+    features_exact_dmax, features_for, global_rows, local_rows, subspaces,
 };
 use meshsal::linalg::Par;
 use meshsal::mesh::generate::{Bump, bumpy_sphere, icosphere};
@@ -306,6 +306,9 @@ fn feature_matrix_layout_subspaces_and_scaling() {
     assert_eq!((l.nrows(), g.nrows(), l.ncols()), (81, 80, 2 * n));
     assert_eq!(l[(0, 3)], x[(0, 3)]);
     assert_eq!(g[(0, 3)], x[(81, 3)]);
+    assert_eq!(feature_rows(&f, local_rows(&params, 5)), l);
+    assert_eq!(feature_rows(&f, global_rows(&params, 5)), g);
+    assert_eq!(feature_rows(&f, 7..8), x.subrows(7, 1).to_owned());
 
     let mut none = x.clone();
     Scaling::None.apply(none.as_mut());
