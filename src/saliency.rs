@@ -337,8 +337,11 @@ pub fn saliency(mesh: &TriMesh, params: &Params, progress: &Progress) -> Result<
     // Exp: operators, spectrum, low-frequency model (Eq. 1), curvature on both levels.
     let t = Instant::now();
     let sp = progress.spinner("spectrum");
-    let l = operators::cotan_laplacian(mesh);
-    let mass = operators::mass_voronoi(mesh);
+    let (l, mass) = crate::linalg::join(
+        par,
+        || operators::cotan_laplacian(mesh),
+        || operators::mass_voronoi(mesh),
+    );
     if let Some(i) = mass.iter().position(|&a| !(a > 0.0 && a.is_finite())) {
         return Err(Error::invalid(format!(
             "vertex {i} has no area (mass {}); the mesh has degenerate geometry",
@@ -346,22 +349,27 @@ pub fn saliency(mesh: &TriMesh, params: &Params, progress: &Progress) -> Result<
         )));
     }
     let spec = EigenSolver::new(par).eigs(&l, &mass, k, progress)?;
-    let low = lowfreq(&spec, &mass, &mesh.vertices);
-    let h_high = operators::mean_curvature(mesh, &l, &mass);
-    let low_mesh = TriMesh::new(low, mesh.faces.clone());
-    let l_low = operators::cotan_laplacian(&low_mesh);
-    let mass_low = operators::mass_voronoi(&low_mesh);
-    let h_low = operators::mean_curvature(&low_mesh, &l_low, &mass_low);
+    // the low model and the curvatures, and beside them the biharmonic embedding W (Eq. 2,
+    // the first step of Dist; counted here, in the wall time they share)
+    let ((low_mesh, h_high, h_low), emb) = crate::linalg::join(
+        par,
+        || {
+            let low = lowfreq(&spec, &mass, &mesh.vertices);
+            let h_high = operators::mean_curvature(mesh, &l, &mass);
+            let low_mesh = TriMesh::new(low, mesh.faces.clone());
+            let l_low = operators::cotan_laplacian(&low_mesh);
+            let mass_low = operators::mass_voronoi(&low_mesh);
+            let h_low = operators::mean_curvature(&low_mesh, &l_low, &mass_low);
+            (low_mesh, h_high, h_low)
+        },
+        || Embedding::new(&spec.values, spec.vectors.as_ref()),
+    );
+    let emb = emb?;
     sp.finish_and_clear();
     times.exp = t.elapsed().as_secs_f64();
 
-    // Dist (the embedding, then the exact Dmax beside the stream's preparation) …
+    // Dist + Cont of the stream (Eq. 2–3; the exact Dmax beside the stream's preparation)
     crate::cancel::check()?;
-    let t = Instant::now();
-    let emb = Embedding::new(&spec.values, spec.vectors.as_ref())?;
-    let t_emb = t.elapsed().as_secs_f64();
-
-    // … and Dist + Cont of the stream (Eq. 2–3).
     let t = Instant::now();
     let levels = TwoLevel {
         mesh,
@@ -381,7 +389,7 @@ pub fn saliency(mesh: &TriMesh, params: &Params, progress: &Progress) -> Result<
     let t_prep = feats.stats.prepare_seconds;
     let t_blocks = (t.elapsed().as_secs_f64() - t_prep).max(0.0);
     let (dist_share, cont_share) = feats.stats.stage_shares();
-    times.dist = t_emb + t_prep + t_blocks * dist_share;
+    times.dist = t_prep + t_blocks * dist_share;
     times.cont = t_blocks * cont_share;
     drop(emb);
 
