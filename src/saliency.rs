@@ -228,8 +228,14 @@ pub fn estimate_cost(n: usize, m: usize, threads: usize) -> CostEstimate {
 /// Seconds per stage, as the columns of the paper's Table 1 (plus the total).
 #[derive(Clone, Copy, Debug, Default, Serialize, Deserialize)]
 pub struct StageTimes {
+    /// Exp: operators, spectrum, the low model V^m and both curvatures, with the biharmonic
+    /// embedding W built beside the low model (wall seconds).
     pub exp: f64,
+    /// Dist: the stream's preparation with the exact Dmax beside it, plus the Dist share of
+    /// the source blocks (the prune, the distance GEMMs and epilogue), split from the blocks'
+    /// wall time by thread-seconds.
     pub dist: f64,
+    /// Cont: the contour kernel's share of the source blocks' wall time.
     pub cont: f64,
     /// Loc and Glo: each subspace's own wall time (copy of its rows, scaling, rank estimate,
     /// GoDec, Eq. 7/8). With two or more threads the two run side by side, so `loc + glo`

@@ -36,9 +36,10 @@ pub const DEFAULT_MESHES: [&str; 4] = [
 Without MESH it measures lion.obj, dinosaur.obj, stanford-bunny.obj and armadillo.obj from the
 shared data folder (../shared/data/meshes or $MESHSAL_SHARED/data/meshes).
 Each run is a child process (peak RSS is per process). Columns: seconds of Exp (operators,
-spectrum, low-frequency model, curvature), Dist (embedding, exact Dmax, distance GEMMs), Cont
-(contours, perimeters, histograms), Loc and Glo (rank estimate + GoDec per subspace; each its
-own wall time: with 2 or more threads they run side by side and overlap), total,
+spectrum, low-frequency model, curvature, and the embedding beside them), Dist (exact Dmax,
+the prune, distance GEMMs), Cont (contours, perimeters, histograms), Loc and Glo (rank
+estimate + GoDec per subspace; each its own wall time: with 2 or more threads they run side
+by side and overlap), total,
 peak RSS, share of the source-by-target distances the exact prune skipped ('skipped': whole
 tiles and 32-vertex target groups) and of source-by-target tiles it skipped whole ('tiles
 skipped'), and the time the plain all-pairs distance GEMM (2·n²·dims flops) would take at the
