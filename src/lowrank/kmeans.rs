@@ -716,6 +716,99 @@ fn sqdist(a: &[f64], b: &[f64]) -> f64 {
     (acc[0] + acc[1]) + (acc[2] + acc[3])
 }
 
+/// [`sqdist`], compiled with AVX when `AVX` (the caller then runs with AVX enabled): the same
+/// four lanes, each summed in the same order, so the same bits.
+#[inline(always)]
+fn sqdist1<const AVX: bool>(a: &[f64], b: &[f64]) -> f64 {
+    #[cfg(target_arch = "x86_64")]
+    if AVX {
+        // SAFETY: AVX is only true in code compiled for and dispatched on AVX.
+        return unsafe { sqdist_avx(a, b) };
+    }
+    sqdist(a, b)
+}
+
+/// `(sqdist(x, b), sqdist(x, c))`, bit for bit, as two interleaved chains (AVX when `AVX`).
+#[inline(always)]
+fn sqdist2<const AVX: bool>(x: &[f64], b: &[f64], c: &[f64]) -> (f64, f64) {
+    #[cfg(target_arch = "x86_64")]
+    if AVX {
+        // SAFETY: as in `sqdist1`.
+        return unsafe { sqdist2_avx(x, b, c) };
+    }
+    (sqdist(x, b), sqdist(x, c))
+}
+
+/// [`sqdist`] with one AVX register for its four lanes: lane l sums the terms of the
+/// coordinates ≡ l (mod 4) in order, as there (no fused multiply-add), then the same final sum.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx")]
+#[inline]
+unsafe fn sqdist_avx(a: &[f64], b: &[f64]) -> f64 {
+    use std::arch::x86_64::*;
+    let n = a.len().min(b.len());
+    let n4 = n / 4 * 4;
+    let mut acc = _mm256_setzero_pd();
+    let mut j = 0;
+    while j < n4 {
+        // SAFETY: j + 4 <= n4 <= both lengths.
+        let t = unsafe {
+            _mm256_sub_pd(
+                _mm256_loadu_pd(a.as_ptr().add(j)),
+                _mm256_loadu_pd(b.as_ptr().add(j)),
+            )
+        };
+        acc = _mm256_add_pd(acc, _mm256_mul_pd(t, t));
+        j += 4;
+    }
+    let mut l = [0.0f64; 4];
+    // SAFETY: l has four lanes.
+    unsafe { _mm256_storeu_pd(l.as_mut_ptr(), acc) };
+    for (s, (x, y)) in l.iter_mut().zip(a[n4..n].iter().zip(&b[n4..n])) {
+        let t = x - y;
+        *s += t * t;
+    }
+    (l[0] + l[1]) + (l[2] + l[3])
+}
+
+/// [`sqdist_avx`] of `x` to `b` and to `c` in one loop (two independent chains).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx")]
+#[inline]
+unsafe fn sqdist2_avx(x: &[f64], b: &[f64], c: &[f64]) -> (f64, f64) {
+    use std::arch::x86_64::*;
+    let n = x.len().min(b.len()).min(c.len());
+    let n4 = n / 4 * 4;
+    let (mut ab, mut ac) = (_mm256_setzero_pd(), _mm256_setzero_pd());
+    let mut j = 0;
+    while j < n4 {
+        // SAFETY: j + 4 <= n4 <= all three lengths.
+        let (vx, vb, vc) = unsafe {
+            (
+                _mm256_loadu_pd(x.as_ptr().add(j)),
+                _mm256_loadu_pd(b.as_ptr().add(j)),
+                _mm256_loadu_pd(c.as_ptr().add(j)),
+            )
+        };
+        let (tb, tc) = (_mm256_sub_pd(vx, vb), _mm256_sub_pd(vx, vc));
+        ab = _mm256_add_pd(ab, _mm256_mul_pd(tb, tb));
+        ac = _mm256_add_pd(ac, _mm256_mul_pd(tc, tc));
+        j += 4;
+    }
+    let (mut lb, mut lc) = ([0.0f64; 4], [0.0f64; 4]);
+    // SAFETY: four lanes each.
+    unsafe {
+        _mm256_storeu_pd(lb.as_mut_ptr(), ab);
+        _mm256_storeu_pd(lc.as_mut_ptr(), ac);
+    }
+    for l in 0..n - n4 {
+        let (tb, tc) = (x[n4 + l] - b[n4 + l], x[n4 + l] - c[n4 + l]);
+        lb[l] += tb * tb;
+        lc[l] += tc * tc;
+    }
+    ((lb[0] + lb[1]) + (lb[2] + lb[3]), (lc[0] + lc[1]) + (lc[2] + lc[3]))
+}
+
 /// Relative slack of the bounds for the rounding of the GEMM distances.
 const SLACK: f64 = 1e-13;
 
@@ -1234,18 +1327,25 @@ fn elkan_chunk_impl<const AVX: bool>(
                 if c == a {
                     continue;
                 }
-                if !tight {
+                let dc = if !tight {
+                    // The own centre's distance (tightening u) and c's side by side: two
+                    // independent chains hide each other's latency. c's distance is computed
+                    // even where the tightened u would skip it: that only tightens its bound.
                     x = p.col(ch.q0 + i);
-                    let da = sqdist(x, st.cols[a]).sqrt();
+                    let (da2, dc2) = sqdist2::<AVX>(x, st.cols[a], st.cols[c]);
+                    let da = da2.sqrt();
                     *uq = da * (1.0 + REL);
                     lbq[a] = da * (1.0 - REL) + st.dsum[a];
                     tight = true;
-                }
+                    dc2.sqrt()
+                } else {
+                    let ub = *uq;
+                    if ub <= st.cc[a * k + c] || (ub + st.dsum[c]) * (1.0 + REL) <= lbq[c] {
+                        continue;
+                    }
+                    sqdist1::<AVX>(x, st.cols[c]).sqrt()
+                };
                 let ub = *uq;
-                if ub <= st.cc[a * k + c] || (ub + st.dsum[c]) * (1.0 + REL) <= lbq[c] {
-                    continue;
-                }
-                let dc = sqdist(x, st.cols[c]).sqrt();
                 lbq[c] = dc * (1.0 - REL) + st.dsum[c];
                 let f = dc * (1.0 + REL);
                 if f < ub {
