@@ -98,7 +98,7 @@ pub struct KMeansResult {
 /// k-means of the columns of `points` (#dims by #points). See the module documentation.
 pub fn kmeans(points: MatRef<'_, f64>, params: &KMeansParams, par: Par) -> Result<KMeansResult> {
     let (d, n) = points.shape();
-    if d > 1 && n > 0 && points.row_stride() != 1 {
+    if d > 0 && n > 0 && points.row_stride() != 1 {
         // The kernels read points as contiguous slices.
         let owned = points.to_owned();
         return kmeans(owned.as_ref(), params, par);
@@ -117,24 +117,27 @@ pub fn kmeans(points: MatRef<'_, f64>, params: &KMeansParams, par: Par) -> Resul
     if !(params.tol.is_finite() && params.tol >= 0.0) {
         return Err(Error::usage("k-means tolerance must be finite and >= 0"));
     }
+    // Column j as a slice (contiguous: row stride 1, made so above).
+    let col = |j: usize| -> &[f64] {
+        points
+            .col(j)
+            .try_as_col_major()
+            .expect("k-means points have contiguous columns")
+            .as_slice()
+    };
     for j in 0..n {
-        for i in 0..d {
-            if !points[(i, j)].is_finite() {
-                return Err(Error::invalid(format!(
-                    "k-means point {j} has a non-finite coordinate"
-                )));
-            }
+        if !col(j).iter().all(|v| v.is_finite()) {
+            return Err(Error::invalid(format!(
+                "k-means point {j} has a non-finite coordinate"
+            )));
         }
     }
     // Canonical order: by a fixed generic projection of each point (ties, which only exact or
     // near-exact duplicates produce, lexicographically). See the module doc for why not plainly
     // lexicographic.
+    let weights: Vec<f64> = (0..d).map(order_weight).collect();
     let keys: Vec<f64> = (0..n)
-        .map(|j| {
-            (0..d)
-                .map(|i| points[(i, j)] * order_weight(i))
-                .sum::<f64>()
-        })
+        .map(|j| col(j).iter().zip(&weights).map(|(v, w)| v * w).sum::<f64>())
         .collect();
     let mut order: Vec<usize> = (0..n).collect();
     let cmp = |&a: &usize, &b: &usize| -> Ordering {
@@ -142,8 +145,8 @@ pub fn kmeans(points: MatRef<'_, f64>, params: &KMeansParams, par: Par) -> Resul
             Ordering::Equal => {}
             o => return o,
         }
-        for i in 0..d {
-            match points[(i, a)].total_cmp(&points[(i, b)]) {
+        for (x, y) in col(a).iter().zip(col(b)) {
+            match x.total_cmp(y) {
                 Ordering::Equal => continue,
                 o => return o,
             }
@@ -716,6 +719,31 @@ fn sqdist(a: &[f64], b: &[f64]) -> f64 {
     (acc[0] + acc[1]) + (acc[2] + acc[3])
 }
 
+/// Whether the CPU has AVX (false off x86_64).
+#[inline]
+fn has_avx() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::arch::is_x86_feature_detected!("avx")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
+/// [`sqdist`] (the same bits), by [`sqdist_avx`] when `avx` (the CPU has AVX: [`has_avx`]).
+#[inline]
+fn sqdist_any(avx: bool, a: &[f64], b: &[f64]) -> f64 {
+    #[cfg(target_arch = "x86_64")]
+    if avx {
+        // SAFETY: the caller checked that the CPU has AVX.
+        return unsafe { sqdist_avx(a, b) };
+    }
+    let _ = avx;
+    sqdist(a, b)
+}
+
 /// [`sqdist`], compiled with AVX when `AVX` (the caller then runs with AVX enabled): the same
 /// four lanes, each summed in the same order, so the same bits.
 #[inline(always)]
@@ -806,7 +834,10 @@ unsafe fn sqdist2_avx(x: &[f64], b: &[f64], c: &[f64]) -> (f64, f64) {
         lb[l] += tb * tb;
         lc[l] += tc * tc;
     }
-    ((lb[0] + lb[1]) + (lb[2] + lb[3]), (lc[0] + lc[1]) + (lc[2] + lc[3]))
+    (
+        (lb[0] + lb[1]) + (lb[2] + lb[3]),
+        (lc[0] + lc[1]) + (lc[2] + lc[3]),
+    )
 }
 
 /// Relative slack of the bounds for the rounding of the GEMM distances.
@@ -1038,10 +1069,11 @@ fn lloyd(
                 .collect()
         } else {
             half.fill(f64::INFINITY);
+            let avx = has_avx();
             for a in 0..k {
                 let ca = col_slice(&centers, a);
                 for b in a + 1..k {
-                    let h = 0.5 * sqdist(ca, col_slice(&centers, b)).sqrt() * (1.0 - REL);
+                    let h = 0.5 * sqdist_any(avx, ca, col_slice(&centers, b)).sqrt() * (1.0 - REL);
                     if elkan {
                         cc[a * k + b] = h;
                         cc[b * k + a] = h;
@@ -1269,7 +1301,7 @@ struct IterState<'a> {
 /// evaluated in index order.
 fn elkan_chunk(p: &Points<'_>, ch: Chunk<'_>, st: &IterState<'_>) -> Vec<(usize, u32)> {
     #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx") {
+    if has_avx() {
         // SAFETY: the CPU has AVX (checked just above).
         return unsafe { elkan_chunk_avx(p, ch, st) };
     }
