@@ -696,6 +696,13 @@ struct Run {
 
 const KBLOCK: usize = 256;
 
+/// The lanes of Elkan's per-centre arrays for k centres: k rounded up to a multiple of 4, so
+/// that the candidate masks are whole AVX registers. A pad lane's centre–centre entry is ∞,
+/// so it never passes the test `ub > cc` and is never a candidate.
+fn padded(k: usize) -> usize {
+    k.next_multiple_of(4)
+}
+
 /// Elkan's per-centre lower bounds are kept while #points × k stays below this (128 MB);
 /// beyond, Hamerly's single bound.
 const ELKAN_MAX: usize = 1 << 24;
@@ -977,13 +984,15 @@ fn lloyd(
     let mut labels = vec![0u32; n];
     let mut u = vec![0.0f64; n];
     let mut l = vec![0.0f64; n];
-    let mut lower = vec![0.0f64; if elkan { n * k } else { 0 }];
+    // Elkan's per-centre arrays have `kp` lanes (k padded to a multiple of 4, see `padded`).
+    let kp = padded(k);
+    let mut lower = vec![0.0f64; if elkan { n * kp } else { 0 }];
     let chunks = point_chunks(
         &mut labels,
         &mut u,
         &mut l,
         &mut lower,
-        if elkan { k } else { 0 },
+        if elkan { kp } else { 0 },
     );
     run_chunks(chunks, par, |ch| {
         first_assignment(p, xn, &centers, &cnorm, ch)
@@ -992,10 +1001,14 @@ fn lloyd(
     let mut iterations = 0;
     let mut active: Vec<usize> = Vec::new();
     // Cumulative drift of every centre (the lazy Elkan bounds are stored relative to it).
-    let mut dsum = vec![0.0f64; k];
+    let mut dsum = vec![0.0f64; kp];
     let mut drift = vec![0.0f64; k];
     let mut half = vec![f64::INFINITY; k];
-    let mut cc = vec![0.0f64; if elkan { k * k } else { 0 }];
+    // Row a: half the distance from centre a to every centre (0 to itself, ∞ in the pad lanes).
+    let mut cc = vec![0.0f64; if elkan { k * kp } else { 0 }];
+    for row in cc.chunks_exact_mut(kp) {
+        row[k..].fill(f64::INFINITY);
+    }
     while iterations < max_iter {
         iterations += 1;
         // Re-seed empty clusters with the farthest points (exact distances, each point once).
@@ -1034,7 +1047,7 @@ fn lloyd(
                 l[q] = 0.0;
                 if elkan {
                     // lower bounds 0 (stored relative to the cumulative drift)
-                    lower[q * k..(q + 1) * k].copy_from_slice(&dsum);
+                    lower[q * kp..(q + 1) * kp].copy_from_slice(&dsum);
                 }
             }
         }
@@ -1075,8 +1088,8 @@ fn lloyd(
                 for b in a + 1..k {
                     let h = 0.5 * sqdist_any(avx, ca, col_slice(&centers, b)).sqrt() * (1.0 - REL);
                     if elkan {
-                        cc[a * k + b] = h;
-                        cc[b * k + a] = h;
+                        cc[a * kp + b] = h;
+                        cc[b * kp + a] = h;
                     }
                     half[a] = half[a].min(h);
                     half[b] = half[b].min(h);
@@ -1090,7 +1103,7 @@ fn lloyd(
                     half: &half,
                     cc: &cc,
                 };
-                let chunks = point_chunks(&mut labels, &mut u, &mut l, &mut lower, k);
+                let chunks = point_chunks(&mut labels, &mut u, &mut l, &mut lower, kp);
                 run_chunks(chunks, par, |ch| elkan_chunk(p, ch, &st))
                     .into_iter()
                     .flatten()
@@ -1249,6 +1262,7 @@ fn first_assignment(p: &Points<'_>, xn: &[f64], centers: &Mat<f64>, cnorm: &[f64
     let (d, k) = (p.dim(), centers.ncols());
     let cm = cnorm.iter().cloned().fold(0.0, f64::max);
     let has_lower = !ch.lower.is_empty();
+    let kp = padded(k);
     let mut buf = Mat::<f64>::zeros(d, KBLOCK);
     let mut g = Mat::<f64>::zeros(k, KBLOCK);
     let len = ch.labels.len();
@@ -1272,7 +1286,7 @@ fn first_assignment(p: &Points<'_>, xn: &[f64], centers: &Mat<f64>, cnorm: &[f64
             ch.u[i] = (d1 + e).sqrt();
             ch.l[i] = (d2 - e).max(0.0).sqrt();
             if has_lower {
-                for (lb, &v) in ch.lower[i * k..(i + 1) * k]
+                for (lb, &v) in ch.lower[i * kp..i * kp + k]
                     .iter_mut()
                     .zip(g.col(jj).iter())
                 {
@@ -1286,7 +1300,7 @@ fn first_assignment(p: &Points<'_>, xn: &[f64], centers: &Mat<f64>, cnorm: &[f64
 
 /// What one iteration's Elkan pass reads: the centres, their drift (this iteration) and
 /// cumulative drift, half the distance to the nearest other centre, half the distance
-/// between every two centres (k × k).
+/// between every two centres (k rows of `padded(k)` lanes).
 struct IterState<'a> {
     cols: Vec<&'a [f64]>,
     drift: &'a [f64],
@@ -1323,10 +1337,11 @@ fn elkan_chunk_impl<const AVX: bool>(
     st: &IterState<'_>,
 ) -> Vec<(usize, u32)> {
     let k = st.cols.len();
+    let kp = padded(k);
     let mut moves = Vec::new();
     for (i, (uq, lbq)) in
         ch.u.iter_mut()
-            .zip(ch.lower.chunks_exact_mut(k))
+            .zip(ch.lower.chunks_exact_mut(kp))
             .enumerate()
     {
         let a0 = ch.labels[i] as usize;
@@ -1337,10 +1352,10 @@ fn elkan_chunk_impl<const AVX: bool>(
         let mut x: &[f64] = &[];
         let mut tight = false;
         let mut a = a0;
-        for w0 in (0..k).step_by(64) {
-            let w1 = (w0 + 64).min(k);
+        for w0 in (0..kp).step_by(64) {
+            let w1 = (w0 + 64).min(kp);
             let (cc, ds, lb) = (
-                &st.cc[a0 * k + w0..a0 * k + w1],
+                &st.cc[a0 * kp + w0..a0 * kp + w1],
                 &st.dsum[w0..w1],
                 &lbq[w0..w1],
             );
@@ -1372,7 +1387,7 @@ fn elkan_chunk_impl<const AVX: bool>(
                     dc2.sqrt()
                 } else {
                     let ub = *uq;
-                    if ub <= st.cc[a * k + c] || (ub + st.dsum[c]) * (1.0 + REL) <= lbq[c] {
+                    if ub <= st.cc[a * kp + c] || (ub + st.dsum[c]) * (1.0 + REL) <= lbq[c] {
                         continue;
                     }
                     sqdist1::<AVX>(x, st.cols[c]).sqrt()
