@@ -458,22 +458,26 @@ fn kmeanspp(p: &Points<'_>, xn: &[f64], k: usize, rng: &mut impl Rng) -> Mat<f64
     // gives the GEMM's bits.
     let chain = chain_is_exact(trials, n, d);
     let mut row: Vec<f64> = Vec::with_capacity(n);
+    let mut prefix: Vec<f64> = Vec::with_capacity(n);
     while used < k {
         let total: f64 = dist.iter().sum();
         if total <= 0.0 {
             break; // every point coincides with a centre: no more distinct points
         }
+        // D² sampling: the first point q where the running sum of D²(0..=q), added one by one
+        // from 0, exceeds u and D²(q) > 0. The running sums, computed once here, are those
+        // bits; they never decrease (D² ≥ 0), so the first one above u is found by bisection,
+        // and from there the first positive D² (all later running sums are above u too).
+        prefix.clear();
+        let mut acc = 0.0;
+        for &dq in &dist {
+            acc += dq;
+            prefix.push(acc);
+        }
         for t in 0..trials {
             let u = rng.random::<f64>() * total;
-            let mut acc = 0.0;
-            let mut pick = None;
-            for (q, &dq) in dist.iter().enumerate() {
-                acc += dq;
-                if acc > u && dq > 0.0 {
-                    pick = Some(q);
-                    break;
-                }
-            }
+            let first = prefix.partition_point(|&v| v <= u);
+            let pick = (first..n).find(|&q| dist[q] > 0.0);
             // Rounding can leave u beyond the last partial sum: take the last positive point.
             let pick = pick.unwrap_or_else(|| dist.iter().rposition(|&v| v > 0.0).unwrap_or(0));
             let col = cand
