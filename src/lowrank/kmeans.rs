@@ -476,10 +476,7 @@ fn kmeanspp(p: &Points<'_>, xn: &[f64], k: usize, rng: &mut impl Rng) -> Mat<f64
         }
         for t in 0..trials {
             let u = rng.random::<f64>() * total;
-            let first = prefix.partition_point(|&v| v <= u);
-            let pick = (first..n).find(|&q| dist[q] > 0.0);
-            // Rounding can leave u beyond the last partial sum: take the last positive point.
-            let pick = pick.unwrap_or_else(|| dist.iter().rposition(|&v| v > 0.0).unwrap_or(0));
+            let pick = d2_pick(&dist, &prefix, u);
             let col = cand
                 .col_mut(t)
                 .try_as_col_major_mut()
@@ -533,6 +530,16 @@ fn kmeanspp(p: &Points<'_>, xn: &[f64], k: usize, rng: &mut impl Rng) -> Mat<f64
         used += 1;
     }
     centers.as_ref().subcols(0, used).to_owned()
+}
+
+/// The D² sample for `u` ∈ [0, Σ D²): the first position q with `prefix[q] > u` and
+/// `dist[q] > 0`, `prefix` being the running sums of `dist` (#points each); when rounding
+/// leaves u beyond the last running sum, the last position with a positive D² (0 if none).
+fn d2_pick(dist: &[f64], prefix: &[f64], u: f64) -> usize {
+    let first = prefix.partition_point(|&v| v <= u);
+    (first..dist.len())
+        .find(|&q| dist[q] > 0.0)
+        .unwrap_or_else(|| dist.iter().rposition(|&v| v > 0.0).unwrap_or(0))
 }
 
 /// Buffers of [`candidate_distances`]: the output (t by ≤ #points), a GEMM block (t by
@@ -1496,6 +1503,82 @@ mod tests {
             s ^= s << 17;
             ((s >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * (1.0 + (i % 5) as f64)
         })
+    }
+
+    /// `sqdist_avx` and `sqdist2_avx` give the bits of `sqdist` for every length (whole
+    /// registers and every tail), on values of mixed magnitudes.
+    #[test]
+    fn avx_distances_are_sqdist() {
+        if !has_avx() {
+            return;
+        }
+        for n in 0..=90usize {
+            let x = points(n.max(1), 3, n as u64 + 1);
+            let (a, b, c) = (col_slice(&x, 0), col_slice(&x, 1), col_slice(&x, 2));
+            let (a, b, c) = (&a[..n], &b[..n], &c[..n]);
+            let want = (sqdist(a, b).to_bits(), sqdist(a, c).to_bits());
+            // SAFETY: the CPU has AVX (checked above).
+            let (one, (two_b, two_c)) = unsafe { (sqdist_avx(a, b), sqdist2_avx(a, b, c)) };
+            assert_eq!(one.to_bits(), want.0, "n {n}");
+            assert_eq!((two_b.to_bits(), two_c.to_bits()), want, "n {n}");
+            assert_eq!(sqdist_any(true, a, c).to_bits(), want.1, "n {n}");
+        }
+    }
+
+    /// `d2_pick` is the linear scan it replaced (`acc += D²(q)` until `acc > u` at a positive
+    /// D², else the last positive D²), on D² with zeros, runs of zeros and ties, for values of
+    /// u across [0, Σ D²] and beyond.
+    #[test]
+    fn d2_pick_is_the_scan() {
+        let scan = |dist: &[f64], u: f64| -> usize {
+            let mut acc = 0.0;
+            for (q, &dq) in dist.iter().enumerate() {
+                acc += dq;
+                if acc > u && dq > 0.0 {
+                    return q;
+                }
+            }
+            dist.iter().rposition(|&v| v > 0.0).unwrap_or(0)
+        };
+        let mut s = 0x2545_f491_4f6c_dd1du64;
+        let mut next = || {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            (s >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let mut checked = 0;
+        for n in [1usize, 2, 3, 7, 64, 500] {
+            for _ in 0..20 {
+                let dist: Vec<f64> = (0..n)
+                    .map(|_| {
+                        let r = next();
+                        if r < 0.3 {
+                            0.0
+                        } else if r < 0.4 {
+                            0.25
+                        } else {
+                            r * 1e3
+                        }
+                    })
+                    .collect();
+                let mut prefix = Vec::new();
+                let mut acc = 0.0;
+                for &v in &dist {
+                    acc += v;
+                    prefix.push(acc);
+                }
+                let total: f64 = dist.iter().sum();
+                let mut us: Vec<f64> = (0..50).map(|_| next() * total).collect();
+                us.extend([0.0, total, total * 1.5]);
+                us.extend(prefix.iter().copied());
+                for &u in &us {
+                    assert_eq!(d2_pick(&dist, &prefix, u), scan(&dist, u), "n {n} u {u}");
+                    checked += 1;
+                }
+            }
+        }
+        assert!(checked > 5000, "{checked}");
     }
 
     /// `chain_distances` gives the bits of `distances` wherever `chain_is_exact` holds (which
