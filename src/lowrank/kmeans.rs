@@ -98,7 +98,7 @@ pub struct KMeansResult {
 /// k-means of the columns of `points` (#dims by #points). See the module documentation.
 pub fn kmeans(points: MatRef<'_, f64>, params: &KMeansParams, par: Par) -> Result<KMeansResult> {
     let (d, n) = points.shape();
-    if d > 1 && n > 0 && points.row_stride() != 1 {
+    if d > 0 && n > 0 && points.row_stride() != 1 {
         // The kernels read points as contiguous slices.
         let owned = points.to_owned();
         return kmeans(owned.as_ref(), params, par);
@@ -117,24 +117,27 @@ pub fn kmeans(points: MatRef<'_, f64>, params: &KMeansParams, par: Par) -> Resul
     if !(params.tol.is_finite() && params.tol >= 0.0) {
         return Err(Error::usage("k-means tolerance must be finite and >= 0"));
     }
+    // Column j as a slice (contiguous: row stride 1, made so above).
+    let col = |j: usize| -> &[f64] {
+        points
+            .col(j)
+            .try_as_col_major()
+            .expect("k-means points have contiguous columns")
+            .as_slice()
+    };
     for j in 0..n {
-        for i in 0..d {
-            if !points[(i, j)].is_finite() {
-                return Err(Error::invalid(format!(
-                    "k-means point {j} has a non-finite coordinate"
-                )));
-            }
+        if !col(j).iter().all(|v| v.is_finite()) {
+            return Err(Error::invalid(format!(
+                "k-means point {j} has a non-finite coordinate"
+            )));
         }
     }
     // Canonical order: by a fixed generic projection of each point (ties, which only exact or
     // near-exact duplicates produce, lexicographically). See the module doc for why not plainly
     // lexicographic.
+    let weights: Vec<f64> = (0..d).map(order_weight).collect();
     let keys: Vec<f64> = (0..n)
-        .map(|j| {
-            (0..d)
-                .map(|i| points[(i, j)] * order_weight(i))
-                .sum::<f64>()
-        })
+        .map(|j| col(j).iter().zip(&weights).map(|(v, w)| v * w).sum::<f64>())
         .collect();
     let mut order: Vec<usize> = (0..n).collect();
     let cmp = |&a: &usize, &b: &usize| -> Ordering {
@@ -142,8 +145,8 @@ pub fn kmeans(points: MatRef<'_, f64>, params: &KMeansParams, par: Par) -> Resul
             Ordering::Equal => {}
             o => return o,
         }
-        for i in 0..d {
-            match points[(i, a)].total_cmp(&points[(i, b)]) {
+        for (x, y) in col(a).iter().zip(col(b)) {
+            match x.total_cmp(y) {
                 Ordering::Equal => continue,
                 o => return o,
             }
@@ -455,24 +458,25 @@ fn kmeanspp(p: &Points<'_>, xn: &[f64], k: usize, rng: &mut impl Rng) -> Mat<f64
     // gives the GEMM's bits.
     let chain = chain_is_exact(trials, n, d);
     let mut row: Vec<f64> = Vec::with_capacity(n);
+    let mut prefix: Vec<f64> = Vec::with_capacity(n);
     while used < k {
         let total: f64 = dist.iter().sum();
         if total <= 0.0 {
             break; // every point coincides with a centre: no more distinct points
         }
+        // D² sampling: the first point q where the running sum of D²(0..=q), added one by one
+        // from 0, exceeds u and D²(q) > 0. The running sums, computed once here, are those
+        // bits; they never decrease (D² ≥ 0), so the first one above u is found by bisection,
+        // and from there the first positive D² (all later running sums are above u too).
+        prefix.clear();
+        let mut acc = 0.0;
+        for &dq in &dist {
+            acc += dq;
+            prefix.push(acc);
+        }
         for t in 0..trials {
             let u = rng.random::<f64>() * total;
-            let mut acc = 0.0;
-            let mut pick = None;
-            for (q, &dq) in dist.iter().enumerate() {
-                acc += dq;
-                if acc > u && dq > 0.0 {
-                    pick = Some(q);
-                    break;
-                }
-            }
-            // Rounding can leave u beyond the last partial sum: take the last positive point.
-            let pick = pick.unwrap_or_else(|| dist.iter().rposition(|&v| v > 0.0).unwrap_or(0));
+            let pick = d2_pick(&dist, &prefix, u);
             let col = cand
                 .col_mut(t)
                 .try_as_col_major_mut()
@@ -526,6 +530,16 @@ fn kmeanspp(p: &Points<'_>, xn: &[f64], k: usize, rng: &mut impl Rng) -> Mat<f64
         used += 1;
     }
     centers.as_ref().subcols(0, used).to_owned()
+}
+
+/// The D² sample for `u` ∈ [0, Σ D²): the first position q with `prefix[q] > u` and
+/// `dist[q] > 0`, `prefix` being the running sums of `dist` (#points each); when rounding
+/// leaves u beyond the last running sum, the last position with a positive D² (0 if none).
+fn d2_pick(dist: &[f64], prefix: &[f64], u: f64) -> usize {
+    let first = prefix.partition_point(|&v| v <= u);
+    (first..dist.len())
+        .find(|&q| dist[q] > 0.0)
+        .unwrap_or_else(|| dist.iter().rposition(|&v| v > 0.0).unwrap_or(0))
 }
 
 /// Buffers of [`candidate_distances`]: the output (t by ≤ #points), a GEMM block (t by
@@ -693,6 +707,13 @@ struct Run {
 
 const KBLOCK: usize = 256;
 
+/// The lanes of Elkan's per-centre arrays for k centres: k rounded up to a multiple of 4, so
+/// that the candidate masks are whole AVX registers. A pad lane's centre–centre entry is ∞,
+/// so it never passes the test `ub > cc` and is never a candidate.
+fn padded(k: usize) -> usize {
+    k.next_multiple_of(4)
+}
+
 /// Elkan's per-centre lower bounds are kept while #points × k stays below this (128 MB);
 /// beyond, Hamerly's single bound.
 const ELKAN_MAX: usize = 1 << 24;
@@ -714,6 +735,127 @@ fn sqdist(a: &[f64], b: &[f64]) -> f64 {
         acc[l] += t * t;
     }
     (acc[0] + acc[1]) + (acc[2] + acc[3])
+}
+
+/// Whether the CPU has AVX (false off x86_64).
+#[inline]
+fn has_avx() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::arch::is_x86_feature_detected!("avx")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
+/// [`sqdist`] (the same bits), by [`sqdist_avx`] when `avx` (the CPU has AVX: [`has_avx`]).
+#[inline]
+fn sqdist_any(avx: bool, a: &[f64], b: &[f64]) -> f64 {
+    #[cfg(target_arch = "x86_64")]
+    if avx {
+        // SAFETY: the caller checked that the CPU has AVX.
+        return unsafe { sqdist_avx(a, b) };
+    }
+    let _ = avx;
+    sqdist(a, b)
+}
+
+/// [`sqdist`], compiled with AVX when `AVX` (the caller then runs with AVX enabled): the same
+/// four lanes, each summed in the same order, so the same bits.
+#[inline(always)]
+fn sqdist1<const AVX: bool>(a: &[f64], b: &[f64]) -> f64 {
+    #[cfg(target_arch = "x86_64")]
+    if AVX {
+        // SAFETY: AVX is only true in code compiled for and dispatched on AVX.
+        return unsafe { sqdist_avx(a, b) };
+    }
+    sqdist(a, b)
+}
+
+/// `(sqdist(x, b), sqdist(x, c))`, bit for bit, as two interleaved chains (AVX when `AVX`).
+#[inline(always)]
+fn sqdist2<const AVX: bool>(x: &[f64], b: &[f64], c: &[f64]) -> (f64, f64) {
+    #[cfg(target_arch = "x86_64")]
+    if AVX {
+        // SAFETY: as in `sqdist1`.
+        return unsafe { sqdist2_avx(x, b, c) };
+    }
+    (sqdist(x, b), sqdist(x, c))
+}
+
+/// [`sqdist`] with one AVX register for its four lanes: lane l sums the terms of the
+/// coordinates ≡ l (mod 4) in order, as there (no fused multiply-add), then the same final sum.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx")]
+#[inline]
+unsafe fn sqdist_avx(a: &[f64], b: &[f64]) -> f64 {
+    use std::arch::x86_64::*;
+    let n = a.len().min(b.len());
+    let n4 = n / 4 * 4;
+    let mut acc = _mm256_setzero_pd();
+    let mut j = 0;
+    while j < n4 {
+        // SAFETY: j + 4 <= n4 <= both lengths.
+        let t = unsafe {
+            _mm256_sub_pd(
+                _mm256_loadu_pd(a.as_ptr().add(j)),
+                _mm256_loadu_pd(b.as_ptr().add(j)),
+            )
+        };
+        acc = _mm256_add_pd(acc, _mm256_mul_pd(t, t));
+        j += 4;
+    }
+    let mut l = [0.0f64; 4];
+    // SAFETY: l has four lanes.
+    unsafe { _mm256_storeu_pd(l.as_mut_ptr(), acc) };
+    for (s, (x, y)) in l.iter_mut().zip(a[n4..n].iter().zip(&b[n4..n])) {
+        let t = x - y;
+        *s += t * t;
+    }
+    (l[0] + l[1]) + (l[2] + l[3])
+}
+
+/// [`sqdist_avx`] of `x` to `b` and to `c` in one loop (two independent chains).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx")]
+#[inline]
+unsafe fn sqdist2_avx(x: &[f64], b: &[f64], c: &[f64]) -> (f64, f64) {
+    use std::arch::x86_64::*;
+    let n = x.len().min(b.len()).min(c.len());
+    let n4 = n / 4 * 4;
+    let (mut ab, mut ac) = (_mm256_setzero_pd(), _mm256_setzero_pd());
+    let mut j = 0;
+    while j < n4 {
+        // SAFETY: j + 4 <= n4 <= all three lengths.
+        let (vx, vb, vc) = unsafe {
+            (
+                _mm256_loadu_pd(x.as_ptr().add(j)),
+                _mm256_loadu_pd(b.as_ptr().add(j)),
+                _mm256_loadu_pd(c.as_ptr().add(j)),
+            )
+        };
+        let (tb, tc) = (_mm256_sub_pd(vx, vb), _mm256_sub_pd(vx, vc));
+        ab = _mm256_add_pd(ab, _mm256_mul_pd(tb, tb));
+        ac = _mm256_add_pd(ac, _mm256_mul_pd(tc, tc));
+        j += 4;
+    }
+    let (mut lb, mut lc) = ([0.0f64; 4], [0.0f64; 4]);
+    // SAFETY: four lanes each.
+    unsafe {
+        _mm256_storeu_pd(lb.as_mut_ptr(), ab);
+        _mm256_storeu_pd(lc.as_mut_ptr(), ac);
+    }
+    for l in 0..n - n4 {
+        let (tb, tc) = (x[n4 + l] - b[n4 + l], x[n4 + l] - c[n4 + l]);
+        lb[l] += tb * tb;
+        lc[l] += tc * tc;
+    }
+    (
+        (lb[0] + lb[1]) + (lb[2] + lb[3]),
+        (lc[0] + lc[1]) + (lc[2] + lc[3]),
+    )
 }
 
 /// Relative slack of the bounds for the rounding of the GEMM distances.
@@ -853,13 +995,15 @@ fn lloyd(
     let mut labels = vec![0u32; n];
     let mut u = vec![0.0f64; n];
     let mut l = vec![0.0f64; n];
-    let mut lower = vec![0.0f64; if elkan { n * k } else { 0 }];
+    // Elkan's per-centre arrays have `kp` lanes (k padded to a multiple of 4, see `padded`).
+    let kp = padded(k);
+    let mut lower = vec![0.0f64; if elkan { n * kp } else { 0 }];
     let chunks = point_chunks(
         &mut labels,
         &mut u,
         &mut l,
         &mut lower,
-        if elkan { k } else { 0 },
+        if elkan { kp } else { 0 },
     );
     run_chunks(chunks, par, |ch| {
         first_assignment(p, xn, &centers, &cnorm, ch)
@@ -868,10 +1012,14 @@ fn lloyd(
     let mut iterations = 0;
     let mut active: Vec<usize> = Vec::new();
     // Cumulative drift of every centre (the lazy Elkan bounds are stored relative to it).
-    let mut dsum = vec![0.0f64; k];
+    let mut dsum = vec![0.0f64; kp];
     let mut drift = vec![0.0f64; k];
     let mut half = vec![f64::INFINITY; k];
-    let mut cc = vec![0.0f64; if elkan { k * k } else { 0 }];
+    // Row a: half the distance from centre a to every centre (0 to itself, ∞ in the pad lanes).
+    let mut cc = vec![0.0f64; if elkan { k * kp } else { 0 }];
+    for row in cc.chunks_exact_mut(kp) {
+        row[k..].fill(f64::INFINITY);
+    }
     while iterations < max_iter {
         iterations += 1;
         // Re-seed empty clusters with the farthest points (exact distances, each point once).
@@ -910,7 +1058,7 @@ fn lloyd(
                 l[q] = 0.0;
                 if elkan {
                     // lower bounds 0 (stored relative to the cumulative drift)
-                    lower[q * k..(q + 1) * k].copy_from_slice(&dsum);
+                    lower[q * kp..(q + 1) * kp].copy_from_slice(&dsum);
                 }
             }
         }
@@ -945,13 +1093,14 @@ fn lloyd(
                 .collect()
         } else {
             half.fill(f64::INFINITY);
+            let avx = has_avx();
             for a in 0..k {
                 let ca = col_slice(&centers, a);
                 for b in a + 1..k {
-                    let h = 0.5 * sqdist(ca, col_slice(&centers, b)).sqrt() * (1.0 - REL);
+                    let h = 0.5 * sqdist_any(avx, ca, col_slice(&centers, b)).sqrt() * (1.0 - REL);
                     if elkan {
-                        cc[a * k + b] = h;
-                        cc[b * k + a] = h;
+                        cc[a * kp + b] = h;
+                        cc[b * kp + a] = h;
                     }
                     half[a] = half[a].min(h);
                     half[b] = half[b].min(h);
@@ -965,7 +1114,7 @@ fn lloyd(
                     half: &half,
                     cc: &cc,
                 };
-                let chunks = point_chunks(&mut labels, &mut u, &mut l, &mut lower, k);
+                let chunks = point_chunks(&mut labels, &mut u, &mut l, &mut lower, kp);
                 run_chunks(chunks, par, |ch| elkan_chunk(p, ch, &st))
                     .into_iter()
                     .flatten()
@@ -1124,6 +1273,7 @@ fn first_assignment(p: &Points<'_>, xn: &[f64], centers: &Mat<f64>, cnorm: &[f64
     let (d, k) = (p.dim(), centers.ncols());
     let cm = cnorm.iter().cloned().fold(0.0, f64::max);
     let has_lower = !ch.lower.is_empty();
+    let kp = padded(k);
     let mut buf = Mat::<f64>::zeros(d, KBLOCK);
     let mut g = Mat::<f64>::zeros(k, KBLOCK);
     let len = ch.labels.len();
@@ -1147,7 +1297,7 @@ fn first_assignment(p: &Points<'_>, xn: &[f64], centers: &Mat<f64>, cnorm: &[f64
             ch.u[i] = (d1 + e).sqrt();
             ch.l[i] = (d2 - e).max(0.0).sqrt();
             if has_lower {
-                for (lb, &v) in ch.lower[i * k..(i + 1) * k]
+                for (lb, &v) in ch.lower[i * kp..i * kp + k]
                     .iter_mut()
                     .zip(g.col(jj).iter())
                 {
@@ -1161,7 +1311,7 @@ fn first_assignment(p: &Points<'_>, xn: &[f64], centers: &Mat<f64>, cnorm: &[f64
 
 /// What one iteration's Elkan pass reads: the centres, their drift (this iteration) and
 /// cumulative drift, half the distance to the nearest other centre, half the distance
-/// between every two centres (k × k).
+/// between every two centres (k rows of `padded(k)` lanes).
 struct IterState<'a> {
     cols: Vec<&'a [f64]>,
     drift: &'a [f64],
@@ -1176,7 +1326,7 @@ struct IterState<'a> {
 /// evaluated in index order.
 fn elkan_chunk(p: &Points<'_>, ch: Chunk<'_>, st: &IterState<'_>) -> Vec<(usize, u32)> {
     #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx") {
+    if has_avx() {
         // SAFETY: the CPU has AVX (checked just above).
         return unsafe { elkan_chunk_avx(p, ch, st) };
     }
@@ -1198,10 +1348,11 @@ fn elkan_chunk_impl<const AVX: bool>(
     st: &IterState<'_>,
 ) -> Vec<(usize, u32)> {
     let k = st.cols.len();
+    let kp = padded(k);
     let mut moves = Vec::new();
     for (i, (uq, lbq)) in
         ch.u.iter_mut()
-            .zip(ch.lower.chunks_exact_mut(k))
+            .zip(ch.lower.chunks_exact_mut(kp))
             .enumerate()
     {
         let a0 = ch.labels[i] as usize;
@@ -1212,10 +1363,10 @@ fn elkan_chunk_impl<const AVX: bool>(
         let mut x: &[f64] = &[];
         let mut tight = false;
         let mut a = a0;
-        for w0 in (0..k).step_by(64) {
-            let w1 = (w0 + 64).min(k);
+        for w0 in (0..kp).step_by(64) {
+            let w1 = (w0 + 64).min(kp);
             let (cc, ds, lb) = (
-                &st.cc[a0 * k + w0..a0 * k + w1],
+                &st.cc[a0 * kp + w0..a0 * kp + w1],
                 &st.dsum[w0..w1],
                 &lbq[w0..w1],
             );
@@ -1234,18 +1385,25 @@ fn elkan_chunk_impl<const AVX: bool>(
                 if c == a {
                     continue;
                 }
-                if !tight {
+                let dc = if !tight {
+                    // The own centre's distance (tightening u) and c's side by side: two
+                    // independent chains hide each other's latency. c's distance is computed
+                    // even where the tightened u would skip it: that only tightens its bound.
                     x = p.col(ch.q0 + i);
-                    let da = sqdist(x, st.cols[a]).sqrt();
+                    let (da2, dc2) = sqdist2::<AVX>(x, st.cols[a], st.cols[c]);
+                    let da = da2.sqrt();
                     *uq = da * (1.0 + REL);
                     lbq[a] = da * (1.0 - REL) + st.dsum[a];
                     tight = true;
-                }
+                    dc2.sqrt()
+                } else {
+                    let ub = *uq;
+                    if ub <= st.cc[a * kp + c] || (ub + st.dsum[c]) * (1.0 + REL) <= lbq[c] {
+                        continue;
+                    }
+                    sqdist1::<AVX>(x, st.cols[c]).sqrt()
+                };
                 let ub = *uq;
-                if ub <= st.cc[a * k + c] || (ub + st.dsum[c]) * (1.0 + REL) <= lbq[c] {
-                    continue;
-                }
-                let dc = sqdist(x, st.cols[c]).sqrt();
                 lbq[c] = dc * (1.0 - REL) + st.dsum[c];
                 let f = dc * (1.0 + REL);
                 if f < ub {
@@ -1345,6 +1503,82 @@ mod tests {
             s ^= s << 17;
             ((s >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * (1.0 + (i % 5) as f64)
         })
+    }
+
+    /// `sqdist_avx` and `sqdist2_avx` give the bits of `sqdist` for every length (whole
+    /// registers and every tail), on values of mixed magnitudes.
+    #[test]
+    fn avx_distances_are_sqdist() {
+        if !has_avx() {
+            return;
+        }
+        for n in 0..=90usize {
+            let x = points(n.max(1), 3, n as u64 + 1);
+            let (a, b, c) = (col_slice(&x, 0), col_slice(&x, 1), col_slice(&x, 2));
+            let (a, b, c) = (&a[..n], &b[..n], &c[..n]);
+            let want = (sqdist(a, b).to_bits(), sqdist(a, c).to_bits());
+            // SAFETY: the CPU has AVX (checked above).
+            let (one, (two_b, two_c)) = unsafe { (sqdist_avx(a, b), sqdist2_avx(a, b, c)) };
+            assert_eq!(one.to_bits(), want.0, "n {n}");
+            assert_eq!((two_b.to_bits(), two_c.to_bits()), want, "n {n}");
+            assert_eq!(sqdist_any(true, a, c).to_bits(), want.1, "n {n}");
+        }
+    }
+
+    /// `d2_pick` is the linear scan it replaced (`acc += D²(q)` until `acc > u` at a positive
+    /// D², else the last positive D²), on D² with zeros, runs of zeros and ties, for values of
+    /// u across [0, Σ D²] and beyond.
+    #[test]
+    fn d2_pick_is_the_scan() {
+        let scan = |dist: &[f64], u: f64| -> usize {
+            let mut acc = 0.0;
+            for (q, &dq) in dist.iter().enumerate() {
+                acc += dq;
+                if acc > u && dq > 0.0 {
+                    return q;
+                }
+            }
+            dist.iter().rposition(|&v| v > 0.0).unwrap_or(0)
+        };
+        let mut s = 0x2545_f491_4f6c_dd1du64;
+        let mut next = || {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            (s >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let mut checked = 0;
+        for n in [1usize, 2, 3, 7, 64, 500] {
+            for _ in 0..20 {
+                let dist: Vec<f64> = (0..n)
+                    .map(|_| {
+                        let r = next();
+                        if r < 0.3 {
+                            0.0
+                        } else if r < 0.4 {
+                            0.25
+                        } else {
+                            r * 1e3
+                        }
+                    })
+                    .collect();
+                let mut prefix = Vec::new();
+                let mut acc = 0.0;
+                for &v in &dist {
+                    acc += v;
+                    prefix.push(acc);
+                }
+                let total: f64 = dist.iter().sum();
+                let mut us: Vec<f64> = (0..50).map(|_| next() * total).collect();
+                us.extend([0.0, total, total * 1.5]);
+                us.extend(prefix.iter().copied());
+                for &u in &us {
+                    assert_eq!(d2_pick(&dist, &prefix, u), scan(&dist, u), "n {n} u {u}");
+                    checked += 1;
+                }
+            }
+        }
+        assert!(checked > 5000, "{checked}");
     }
 
     /// `chain_distances` gives the bits of `distances` wherever `chain_is_exact` holds (which
