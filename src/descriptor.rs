@@ -40,7 +40,7 @@
 use crate::biharmonic::{
     DEFAULT_PREFIX, DEFAULT_SPLIT_COORDS, DEFAULT_TILE, Embedding, TileBounds, Tiling, with_pool,
 };
-use crate::linalg::{Mat, MatMut, MatRef, Par};
+use crate::linalg::{Mat, MatMut, MatRef, Par, col_slice, col_slice_mut};
 use crate::mesh::TriMesh;
 use crate::progress::Progress;
 use crate::shape_context::{Contours, ShapeContextParams, edge_ids, level_indices};
@@ -526,9 +526,13 @@ fn stream(
     let clock = std::time::Instant::now();
     let (mut p, dmax) = match dmax {
         Some(d) => (prepare(lv, emb, &opts, par), d),
-        None => crate::linalg::join(par, || prepare(lv, emb, &opts, par), || emb.dmax(par)),
+        None => {
+            let (p, d) =
+                crate::linalg::join(par, || prepare(lv, emb, &opts, par), || emb.dmax(par));
+            check_dmax(d)?;
+            (p, d)
+        }
     };
-    check_dmax(dmax)?;
     p.set_levels(params, dmax);
     stats.prepare_seconds = clock.elapsed().as_secs_f64();
     stats.tiles = p.nt;
@@ -1028,21 +1032,14 @@ pub fn feature_rows(f: &Features, rows: Range<usize>) -> Mat<f64> {
     // column by column of X, reading each feature's entry from its column of f^h / f^l: the
     // lines read for one vertex are those of the next ones (entry by entry in X's order, each
     // read touched a new cache line)
-    fn col(m: &Mat<f64>, r: usize) -> &[f64] {
-        m.col(r)
-            .try_as_col_major()
-            .expect("a Mat column is contiguous")
-            .as_slice()
-    }
-    let hc: Vec<&[f64]> = rows.clone().map(|r| col(&f.high, r)).collect();
-    let lc: Vec<&[f64]> = rows.clone().map(|r| col(&f.low, r)).collect();
+    let hc: Vec<&[f64]> = rows
+        .clone()
+        .map(|r| col_slice(f.high.as_ref(), r))
+        .collect();
+    let lc: Vec<&[f64]> = rows.clone().map(|r| col_slice(f.low.as_ref(), r)).collect();
     for c in 0..2 * n {
         let src = if c % 2 == 0 { &hc } else { &lc };
-        let out = x
-            .col_mut(c)
-            .try_as_col_major_mut()
-            .expect("a Mat column is contiguous")
-            .as_slice_mut();
+        let out = col_slice_mut(x.as_mut(), c);
         for (o, s) in out.iter_mut().zip(src) {
             *o = s[c / 2];
         }

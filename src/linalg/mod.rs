@@ -25,6 +25,25 @@ pub fn par_for_threads(threads: usize) -> Par {
     }
 }
 
+/// Column `c` of a column-major matrix (row stride 1, as every owned [`Mat`]) as a slice of
+/// its #rows values. Panics if the column is not contiguous.
+#[inline]
+pub fn col_slice(m: MatRef<'_, f64>, c: usize) -> &[f64] {
+    m.col(c)
+        .try_as_col_major()
+        .expect("column-major matrix")
+        .as_slice()
+}
+
+/// [`col_slice`] for writing.
+#[inline]
+pub fn col_slice_mut(m: MatMut<'_, f64>, c: usize) -> &mut [f64] {
+    m.col_mut(c)
+        .try_as_col_major_mut()
+        .expect("column-major matrix")
+        .as_slice_mut()
+}
+
 /// Sets faer's global parallelism (used by its high-level dense decompositions: QR,
 /// Cholesky, eigen). Library stages that call those set it explicitly from their `Par`.
 pub fn set_global_par(par: Par) {

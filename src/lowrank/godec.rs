@@ -73,7 +73,7 @@
 //! bit-identical for the same input and seed whatever `par` is.
 
 use super::{LowRank, SparsePart};
-use crate::linalg::{Mat, MatMut, MatRef, Par, dense};
+use crate::linalg::{Mat, MatMut, MatRef, Par, col_slice, col_slice_mut, dense};
 use crate::{Error, Result};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -858,7 +858,7 @@ impl<'a, 'p> Ctx<'a, 'p> {
                     *xb = Mat::zeros(dcp, BLOCK);
                 }
                 for (jj, &j) in list[..w].iter().enumerate() {
-                    cslice_mut(xb.as_mut(), jj)[..dc].copy_from_slice(&prob.col(j)[..dc]);
+                    col_slice_mut(xb.as_mut(), jj)[..dc].copy_from_slice(&prob.col(j)[..dc]);
                 }
                 xb.as_ref().subcols(0, w)
             }
@@ -877,7 +877,7 @@ impl<'a, 'p> Ctx<'a, 'p> {
         );
         for jj in 0..w {
             let (a, b) = entries_of(cols.get(jj), sp);
-            let zc = cslice_mut(zm.as_mut(), jj);
+            let zc = col_slice_mut(zm.as_mut(), jj);
             for p in a..b {
                 let k = unpack(s.idx[p]).1;
                 let v = s.val[p];
@@ -893,8 +893,8 @@ impl<'a, 'p> Ctx<'a, 'p> {
             // in both modes, and x + (−p) = x − p; `tests::replace_gemm_then_subtract_is_exact`).
             dense::matmul(tm, dense::Accum::Replace, q, zm.as_ref(), 1.0, Par::Seq);
             for jj in 0..w {
-                let x = cslice(xblk, jj);
-                let t = cslice_mut(tb.as_mut(), jj);
+                let x = col_slice(xblk, jj);
+                let t = col_slice_mut(tb.as_mut(), jj);
                 let sumsq = sub_masks(self.avx2, &x[..dc], t, lo, hits);
                 f(cols.get(jj), x, t, hits, sumsq);
             }
@@ -905,8 +905,8 @@ impl<'a, 'p> Ctx<'a, 'p> {
             tm.copy_from(xblk.subrows(0, dc));
             dense::matmul(tm, dense::Accum::Add, q, zm.as_ref(), -1.0, Par::Seq);
             for jj in 0..w {
-                let x = cslice(xblk, jj);
-                let t = cslice(tb.as_ref(), jj);
+                let x = col_slice(xblk, jj);
+                let t = col_slice(tb.as_ref(), jj);
                 let sumsq = masks(self.avx2, t, lo, hits);
                 f(cols.get(jj), x, t, hits, sumsq);
             }
@@ -1123,24 +1123,6 @@ impl<'a, 'p> Ctx<'a, 'p> {
         }
         prefix.max(1)
     }
-}
-
-/// Column `c` of a column-major matrix as a slice.
-#[inline]
-fn cslice<'a>(m: MatRef<'a, f64>, c: usize) -> &'a [f64] {
-    m.col(c)
-        .try_as_col_major()
-        .expect("column-major buffer")
-        .as_slice()
-}
-
-/// Column `c` of a column-major matrix as a mutable slice.
-#[inline]
-fn cslice_mut(m: MatMut<'_, f64>, c: usize) -> &mut [f64] {
-    m.col_mut(c)
-        .try_as_col_major_mut()
-        .expect("column-major buffer")
-        .as_slice_mut()
 }
 
 /// Whether faer's m by k times k by n product is computed by its blocked kernel

@@ -35,7 +35,7 @@
 //! later random choice — measured: the same seed gave unrelated clusterings of a rotated demo
 //! mesh. A generic projection ties only for (near-)duplicate points, whose order does not matter.
 
-use crate::linalg::{Mat, MatRef, Par, dense};
+use crate::linalg::{Mat, MatRef, Par, col_slice, dense};
 use crate::{Error, Result};
 use rand::{Rng, RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -447,7 +447,7 @@ fn kmeanspp(p: &Points<'_>, xn: &[f64], k: usize, rng: &mut impl Rng) -> Mat<f64
         .collect();
     // The centre that gave D²(q), and the largest centre or candidate norm².
     let mut owner = vec![0u32; n];
-    let mut cmax: f64 = col_slice(&centers, 0).iter().map(|v| v * v).sum();
+    let mut cmax: f64 = col_slice(centers.as_ref(), 0).iter().map(|v| v * v).sum();
     let mut used = 1;
     let mut cand = Mat::<f64>::zeros(d, trials);
     let mut gap = vec![0.0f64; k];
@@ -501,9 +501,9 @@ fn kmeanspp(p: &Points<'_>, xn: &[f64], k: usize, rng: &mut impl Rng) -> Mat<f64
             }
         }
         // The points the kept candidate may bring closer.
-        let cb = col_slice(&cand, best);
+        let cb = col_slice(cand.as_ref(), best);
         for (a, g) in gap.iter_mut().enumerate().take(used) {
-            *g = sqdist(col_slice(&centers, a), cb) * (1.0 - 1e-9);
+            *g = sqdist(col_slice(centers.as_ref(), a), cb) * (1.0 - 1e-9);
         }
         need.clear();
         for q in 0..n {
@@ -1027,7 +1027,7 @@ fn lloyd(
             let dist: Vec<f64> = (0..n)
                 .map(|q| {
                     let c = labels[q] as usize;
-                    sqdist(p.col(q), col_slice(&centers, c))
+                    sqdist(p.col(q), col_slice(centers.as_ref(), c))
                 })
                 .collect();
             let mut by_dist: Vec<usize> = (0..n).collect();
@@ -1085,7 +1085,7 @@ fn lloyd(
         }
         // Half the distance between centres, and from every centre to its nearest other one.
         let moves: Vec<(usize, u32)> = if exhaustive {
-            let cols: Vec<&[f64]> = (0..k).map(|c| col_slice(&centers, c)).collect();
+            let cols: Vec<&[f64]> = (0..k).map(|c| col_slice(centers.as_ref(), c)).collect();
             let chunks = point_chunks(&mut labels, &mut u, &mut l, &mut lower, 0);
             run_chunks(chunks, par, |ch| plain_chunk(p, ch, &cols))
                 .into_iter()
@@ -1095,9 +1095,11 @@ fn lloyd(
             half.fill(f64::INFINITY);
             let avx = has_avx();
             for a in 0..k {
-                let ca = col_slice(&centers, a);
+                let ca = col_slice(centers.as_ref(), a);
                 for b in a + 1..k {
-                    let h = 0.5 * sqdist_any(avx, ca, col_slice(&centers, b)).sqrt() * (1.0 - REL);
+                    let h = 0.5
+                        * sqdist_any(avx, ca, col_slice(centers.as_ref(), b)).sqrt()
+                        * (1.0 - REL);
                     if elkan {
                         cc[a * kp + b] = h;
                         cc[b * kp + a] = h;
@@ -1108,7 +1110,7 @@ fn lloyd(
             }
             if elkan {
                 let st = IterState {
-                    cols: (0..k).map(|c| col_slice(&centers, c)).collect(),
+                    cols: (0..k).map(|c| col_slice(centers.as_ref(), c)).collect(),
                     drift: &drift,
                     dsum: &dsum,
                     half: &half,
@@ -1146,7 +1148,7 @@ fn lloyd(
                     }
                     let x = p.col(q);
                     let e = SLACK * (xn[q] + cm);
-                    u[q] = (sqdist(x, col_slice(&centers, a)) + e).sqrt();
+                    u[q] = (sqdist(x, col_slice(centers.as_ref(), a)) + e).sqrt();
                     if u[q] > m {
                         active.push(q);
                     }
@@ -1187,7 +1189,7 @@ fn lloyd(
         let (a, b) = chunks[ci];
         let mut s = 0.0;
         for (q, &lab) in labels.iter().enumerate().take(b).skip(a) {
-            s += sqdist(p.col(q), col_slice(&centers, lab as usize));
+            s += sqdist(p.col(q), col_slice(centers.as_ref(), lab as usize));
         }
         s
     });
@@ -1199,15 +1201,6 @@ fn lloyd(
         inertia,
         iterations,
     }
-}
-
-/// Column `c` of an owned matrix as a slice.
-#[inline]
-fn col_slice(m: &Mat<f64>, c: usize) -> &[f64] {
-    m.col(c)
-        .try_as_col_major()
-        .expect("owned Mat is column-major")
-        .as_slice()
 }
 
 /// The per-point state of positions `[q0, q0 + len)`: labels, u, l and (Elkan) the lower
@@ -1514,7 +1507,11 @@ mod tests {
         }
         for n in 0..=90usize {
             let x = points(n.max(1), 3, n as u64 + 1);
-            let (a, b, c) = (col_slice(&x, 0), col_slice(&x, 1), col_slice(&x, 2));
+            let (a, b, c) = (
+                col_slice(x.as_ref(), 0),
+                col_slice(x.as_ref(), 1),
+                col_slice(x.as_ref(), 2),
+            );
             let (a, b, c) = (&a[..n], &b[..n], &c[..n]);
             let want = (sqdist(a, b).to_bits(), sqdist(a, c).to_bits());
             // SAFETY: the CPU has AVX (checked above).
