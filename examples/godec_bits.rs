@@ -114,12 +114,12 @@ fn subspaces(mesh_path: &Path, cache: &Path, params: &Params) -> Vec<(Subspace, 
 }
 
 fn main() {
-    let args: Vec<String> = std::env::args().collect();
-    let mesh_path = Path::new(&args[1]);
-    let cache = Path::new(&args[2]);
-    let runs: usize = args.get(3).map_or(3, |s| s.parse().unwrap());
-    let only = args.get(4).cloned().filter(|o| o != "both");
-    let threads: Vec<usize> = match args.get(5) {
+    let (mesh, cache, rest) =
+        common::mesh_and_cache("godec_bits MESH CACHE_DIR [runs] [local|global|both] [threads]");
+    let (mesh_path, cache) = (mesh.as_path(), cache.as_path());
+    let runs: usize = rest.first().map_or(3, |s| s.parse().unwrap());
+    let only = rest.get(1).cloned().filter(|o| o != "both");
+    let threads: Vec<usize> = match rest.get(2) {
         Some(t) => vec![t.parse().unwrap()],
         None => vec![1, 2],
     };

@@ -15,7 +15,6 @@ use meshsal::lowrank::rank::{RankParams, estimate_rank};
 use meshsal::lowrank::saliency_from_sparse;
 use meshsal::saliency::Params;
 use meshsal::stats::median;
-use std::path::Path;
 use std::time::Instant;
 
 /// Rank estimate, GoDec and the saliency of one subspace matrix.
@@ -32,10 +31,10 @@ fn decompose(x: &Mat<f64>, params: &Params, par: Par) -> Vec<f64> {
 }
 
 fn main() {
-    let args: Vec<String> = std::env::args().collect();
-    let stem = common::mesh_stem(Path::new(&args[1]));
-    let cache = Path::new(&args[2]);
-    let pairs: usize = args.get(3).map_or(5, |s| s.parse().unwrap());
+    let (mesh, cache, rest) = common::mesh_and_cache("loc_glo_join MESH CACHE_DIR [pairs]");
+    let stem = common::mesh_stem(&mesh);
+    let cache = cache.as_path();
+    let pairs: usize = rest.first().map_or(5, |s| s.parse().unwrap());
     rayon::ThreadPoolBuilder::new()
         .num_threads(2)
         .build_global()

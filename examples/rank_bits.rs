@@ -10,15 +10,14 @@ use meshsal::lowrank::kmeans::{KMeansParams, kmeans};
 use meshsal::lowrank::rank::{RankParams, estimate_rank};
 use meshsal::saliency::Params;
 use meshsal::stats::median;
-use std::path::Path;
 use std::time::Instant;
 
 fn main() {
-    let args: Vec<String> = std::env::args().collect();
-    let stem = common::mesh_stem(Path::new(&args[1]));
-    let cache = Path::new(&args[2]);
-    let runs: usize = args.get(3).map_or(3, |s| s.parse().unwrap());
-    let threads: usize = args.get(4).map_or(2, |s| s.parse().unwrap());
+    let (mesh, cache, rest) = common::mesh_and_cache("rank_bits MESH CACHE_DIR [runs] [threads]");
+    let stem = common::mesh_stem(&mesh);
+    let cache = cache.as_path();
+    let runs: usize = rest.first().map_or(3, |s| s.parse().unwrap());
+    let threads: usize = rest.get(1).map_or(2, |s| s.parse().unwrap());
     let par = meshsal::linalg::par_for_threads(threads);
     let params = Params::default();
     for sub in ["local", "global"] {

@@ -13,3 +13,16 @@ pub fn mesh_stem(mesh: &Path) -> String {
 pub fn cache_file(cache: &Path, stem: &str, sub: &str, what: &str) -> PathBuf {
     cache.join(format!("{stem}_{sub}_{what}.npy"))
 }
+
+/// The command line `MESH CACHE_DIR [more…]` of the cache examples: the two paths and the
+/// remaining arguments; prints `usage` and exits with code 2 when MESH or CACHE_DIR is missing.
+pub fn mesh_and_cache(usage: &str) -> (PathBuf, PathBuf, Vec<String>) {
+    let mut args = std::env::args().skip(1);
+    match (args.next(), args.next()) {
+        (Some(mesh), Some(cache)) => (mesh.into(), cache.into(), args.collect()),
+        _ => {
+            eprintln!("usage: {usage}");
+            std::process::exit(2);
+        }
+    }
+}
